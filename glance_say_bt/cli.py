@@ -253,6 +253,10 @@ def build_parser() -> argparse.ArgumentParser:
     add_primitives_subcommand(sub)
     add_tree_subcommands(sub, root_builder=_demo_root)
 
+    from glance_say_bt.dialogue.cli_commands import add_parse_subcommand
+
+    add_parse_subcommand(sub)
+
     train = sub.add_parser("train", help="train the learned baselines (deterministic by seed)")
     train_sub = train.add_subparsers(dest="model", metavar="MODEL")
     lstm = train_sub.add_parser(

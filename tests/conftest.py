@@ -1,5 +1,11 @@
+import os
 import sys
 from pathlib import Path
+
+# Nothing may come from a model hub: the sentence model loads from its package's files.
+# Set before anything imports huggingface_hub, so a stray download fails loudly here.
+os.environ["HF_HUB_OFFLINE"] = "1"
+os.environ["TRANSFORMERS_OFFLINE"] = "1"
 
 import py_trees
 import pytest

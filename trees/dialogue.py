@@ -52,9 +52,12 @@ class _DialogueLeaf(py_trees.behaviour.Behaviour):
             self.bb.register_key(key, access=Access.WRITE)
 
     def intent_snapshot(self) -> IntentSnapshot:
-        """What gaze says now (the leaf must read RANKED and CONFIDENCE)."""
+        """What gaze says now, with the recent history for words said a moment ago (the
+        leaf must read RANKED, CONFIDENCE and HISTORY)."""
         return IntentSnapshot(
-            tuple(read(self.bb, keys.RANKED, ())), dict(read(self.bb, keys.CONFIDENCE, {}))
+            tuple(read(self.bb, keys.RANKED, ())),
+            dict(read(self.bb, keys.CONFIDENCE, {})),
+            read(self.bb, keys.HISTORY),
         )
 
     def take_utterance(self) -> Utterance | None:
@@ -68,7 +71,7 @@ class _DialogueLeaf(py_trees.behaviour.Behaviour):
 class HearCommand(_DialogueLeaf):
     """Waits for an utterance and matches it to a primitive with gaze filling the objects."""
 
-    READS = (keys.RANKED, keys.CONFIDENCE)
+    READS = (keys.RANKED, keys.CONFIDENCE, keys.HISTORY)
     WRITES = (keys.UTTERANCE, keys.COMMAND, keys.OUTCOME)
 
     def __init__(self, matcher: CommandMatcher, ctx: PrimitiveContext, name: str = "HearCommand"):
@@ -82,8 +85,7 @@ class HearCommand(_DialogueLeaf):
         utterance = self.take_utterance()
         if utterance is None:
             return Status.RUNNING
-        snapshot = self.intent_snapshot()
-        match = self.matcher.match(utterance.text, self.ctx.scene, snapshot)
+        match = self.matcher.match(utterance, self.ctx.scene, self.intent_snapshot())
         self.bb.set(keys.COMMAND, match)
         self.bb.set(keys.OUTCOME, "")  # a new interaction; its leaves say how it ends
         self.feedback_message = f"heard {utterance.text!r}: {match.kind}"
@@ -110,7 +112,7 @@ class Clarify(_DialogueLeaf):
     FAILURE (the robot says it did not understand) after ``max_questions`` questions.
     """
 
-    READS = (keys.RANKED, keys.CONFIDENCE)
+    READS = (keys.RANKED, keys.CONFIDENCE, keys.HISTORY)
     WRITES = (keys.UTTERANCE, keys.COMMAND, keys.OUTCOME)
 
     def __init__(
@@ -141,15 +143,13 @@ class Clarify(_DialogueLeaf):
         utterance = self.take_utterance()
         if utterance is None:
             return Status.RUNNING
-        previous: CommandMatch = read(self.bb, keys.COMMAND)
+        previous: CommandMatch | None = read(self.bb, keys.COMMAND)
         snapshot = self.intent_snapshot()
-        match = self.matcher.match(utterance.text, self.ctx.scene, snapshot)
-        if match.kind != "command" and previous is not None:
-            # "pour" answering "pour or put?", "the bowl" answering "where?": read both.
-            combined = f"{utterance.text} {previous.text}"
-            if previous.kind == "incomplete":
-                combined = f"{previous.text} {utterance.text}"
-            match = self.matcher.match(combined, self.ctx.scene, snapshot)
+        if previous is None:
+            match = self.matcher.match(utterance, self.ctx.scene, snapshot)
+        else:
+            # "pour" answering "put or pour?", "the bowl" answering "into which container?"
+            match = self.matcher.clarify(previous, utterance, self.ctx.scene, snapshot)
         self.bb.set(keys.COMMAND, match)
         if match.kind == "command":
             self.feedback_message = f"clarified: {match.describe(self.ctx.scene)}"

@@ -15,6 +15,7 @@ CONFIDENCE = "/intent/confidence"  # dict[str, float]: sticky-glance confidence 
 INTENTS = "/intent/intents"  # set[str]: objects with confidence >= c_min
 RANKED = "/intent/ranked"  # tuple[str, ...]: intents by confidence, then recent ones
 TARGET = "/intent/target"  # str | None: the committed target
+HISTORY = "/intent/history"  # IntentHistory: recent snapshots, for words said a moment ago
 RESET_INTENT = "/intent/reset_requested"  # bool: clear confidences on the next tick
 UTTERANCE = "/dialogue/utterance"  # Utterance | None: heard this tick, not yet consumed
 STOP = "/dialogue/stop_requested"  # bool: a "stop" was heard; cleared by the stop branch
@@ -30,6 +31,7 @@ ALL_KEYS = (
     INTENTS,
     RANKED,
     TARGET,
+    HISTORY,
     RESET_INTENT,
     UTTERANCE,
     STOP,

@@ -63,11 +63,26 @@ class World:
     gaze: GazeSource
 
 
+def make_matcher(
+    matcher: CommandMatcher | str | None, registry: PrimitiveRegistry
+) -> CommandMatcher:
+    """``matcher`` itself, or the one a name (``None``: ``"embedding"``) stands for."""
+    if matcher is None or matcher == "embedding":
+        from glance_say_bt.dialogue.embedding import EmbeddingCommandMatcher
+
+        return EmbeddingCommandMatcher(registry)
+    if matcher == "keyword":
+        return KeywordCommandMatcher(registry)
+    if isinstance(matcher, str):
+        raise ValueError(f"unknown matcher {matcher!r}; use 'embedding' or 'keyword'")
+    return matcher
+
+
 def build_root(
     world: World,
     *,
     registry: PrimitiveRegistry | None = None,
-    matcher: CommandMatcher | None = None,
+    matcher: CommandMatcher | str | None = None,
     estimator: IntentEstimator | None = None,
     confirm_timeout_s: float = 20.0,
     sensor_rate_hz: float | None = GAZE_RATE_HZ,
@@ -79,14 +94,16 @@ def build_root(
     ``None``: every tick), whatever the tick rate; sticky-glance updates on each new sample.
     ``shared_control``: a :class:`SharedControlConfig`, a mode name (``"continuous"``,
     ``"discrete"``, ``"off"``), ``True`` (the paper's continuous mode) or ``False``/``None``
-    (off); default :data:`DEFAULT_SHARED_CONTROL`.
+    (off); default :data:`DEFAULT_SHARED_CONTROL`. ``matcher``: a :class:`CommandMatcher`,
+    ``"embedding"`` (the paper's sentence-embedding matcher; the default) or ``"keyword"``
+    (verbs only, no model to load).
     """
     config = resolve_shared_control(shared_control)
     if registry is None:
         import glance_say_bt.primitives  # noqa: F401  (registers the built-in primitives)
 
         registry = DEFAULT_REGISTRY
-    matcher = matcher or KeywordCommandMatcher(registry)
+    matcher = make_matcher(matcher, registry)
     ctx = world.ctx
     sense = py_trees.composites.Sequence("Sense", memory=False)
     sense.add_children(

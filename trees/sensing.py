@@ -15,6 +15,7 @@ import py_trees
 from py_trees.common import Access, Status
 
 from glance_say_bt.clock import Clock
+from glance_say_bt.dialogue.history import IntentHistory
 from glance_say_bt.dialogue.io import DialogueIO
 from glance_say_bt.dialogue.matcher import is_stop
 from glance_say_bt.intent import StickyGlance
@@ -149,9 +150,11 @@ class TrackIntent(py_trees.behaviour.Behaviour):
         estimator: IntentEstimator | None = None,
         recent_s: float = 5.0,
         name: str = "TrackIntent",
+        history_s: float = 10.0,
     ):
         super().__init__(name)
         self.clock = clock
+        self.history = IntentHistory(history_s)
         self.estimator: IntentEstimator = estimator or StickyGlance()
         self.recent_s = recent_s
         self.recent_score: dict[str, float] = {}  # confidence-seconds, decaying
@@ -160,12 +163,13 @@ class TrackIntent(py_trees.behaviour.Behaviour):
         for key in (keys.EGO_OBJECTS, keys.GAZE, keys.GAZE_FRESH):
             self.bb.register_key(key, access=Access.READ)
         self.bb.register_key(keys.RESET_INTENT, access=Access.WRITE)
-        for key in (keys.CONFIDENCE, keys.INTENTS, keys.RANKED, keys.TARGET):
+        for key in (keys.CONFIDENCE, keys.INTENTS, keys.RANKED, keys.TARGET, keys.HISTORY):
             self.bb.register_key(key, access=Access.WRITE)
 
     def initialise(self) -> None:
         if not self.bb.exists(keys.RESET_INTENT):
             self.bb.set(keys.RESET_INTENT, False)
+        self.bb.set(keys.HISTORY, self.history)
 
     def update(self) -> Status:
         now = self.clock.now_s()
@@ -173,6 +177,7 @@ class TrackIntent(py_trees.behaviour.Behaviour):
         if reset:
             self.estimator.reset()
             self.recent_score.clear()
+            self.history.clear()
             self.bb.set(keys.RESET_INTENT, False)
         if not read(self.bb, keys.GAZE_FRESH, True) and not reset and self.bb.exists(keys.TARGET):
             return Status.SUCCESS  # no new gaze sample: intent stands as it was
@@ -197,6 +202,7 @@ class TrackIntent(py_trees.behaviour.Behaviour):
         self.bb.set(keys.INTENTS, intents)
         self.bb.set(keys.RANKED, ranked)
         self.bb.set(keys.TARGET, target)
+        self.history.record(now, conf, ranked)
         self.feedback_message = f"target {target}" if target is not None else "no intent"
         return Status.SUCCESS
 

@@ -110,13 +110,16 @@ def worker_count(jobs: int | None, n_work: int) -> int:
 def run_parallel(fn: Callable[[T], R], work: Sequence[T], jobs: int | None = None) -> list[R]:
     """``[fn(w) for w in work]`` on up to ``jobs`` processes (default: one per core), in
     order. Each episode of a benchmark gets a process of its own, so py_trees' one
-    blackboard per process is never shared."""
+    blackboard per process is never shared. Workers are spawned, not forked: a fork of a
+    process whose torch thread pool is running (the sentence model) deadlocks."""
+    import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     jobs = worker_count(jobs, len(work))
     if jobs == 1:
         return [fn(w) for w in work]
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    spawn = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=spawn) as pool:
         return list(pool.map(fn, work))
 
 

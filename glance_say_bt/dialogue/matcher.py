@@ -1,30 +1,74 @@
 """From an utterance to a primitive with its parameters.
 
 Speech says *what*, gaze says *which*: a command names an action and may name objects
-("pour the cup into the bowl") or point at them with words that only gaze can resolve
-("put it there"). :class:`KeywordCommandMatcher` is the first, replaceable implementation of
-the :class:`CommandMatcher` protocol: verbs from the registry's phrases plus synonyms, object
-labels from the scene, deictic words filled from the gaze ranking. The embedding matcher of
-the speech issue implements the same protocol.
+("pour the cup into the bowl") or point at them with words only gaze can resolve ("put
+*that* *there*", each word looked up at the time it was said, see
+:mod:`glance_say_bt.dialogue.history`). A :class:`CommandMatcher` turns an utterance into a
+:class:`CommandMatch`; when something is unclear the match carries the question to ask, and
+:meth:`CommandMatcher.clarify` reads the answer into it.
+
+Two matchers share everything but how they choose the primitive
+(:class:`MatcherBase`): :class:`KeywordCommandMatcher` by verbs (no model to load; tests
+and minimal installs), and :class:`glance_say_bt.dialogue.embedding.EmbeddingCommandMatcher`
+by sentence-embedding similarity to each primitive's example phrasings (the paper's; the
+root tree's default). Stop, yes and no are recognised first, on a fast path, by both.
 """
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal, Protocol, runtime_checkable
 
+from glance_say_bt.dialogue.history import IntentHistory, IntentSnapshot
+from glance_say_bt.dialogue.io import Utterance
+from glance_say_bt.dialogue.roles import (
+    DEICTIC_WORDS,
+    Lexicon,
+    Mention,
+    SlotFiller,
+    Token,
+    find_mentions,
+    object_slots,
+    timed_tokens,
+    tokens,
+)
 from glance_say_bt.registry import PrimitiveRegistry, PrimitiveSpec
 from glance_say_bt.topology.scene_graph import SceneGraph
 
-MatchKind = Literal["command", "stop", "unknown", "ambiguous", "incomplete"]
+__all__ = [
+    "DEICTIC_WORDS",
+    "CommandMatch",
+    "CommandMatcher",
+    "IntentHistory",
+    "IntentSnapshot",
+    "KeywordCommandMatcher",
+    "MatcherBase",
+    "PrimitiveChoice",
+    "classify_answer",
+    "is_stop",
+    "tokens",
+]
+
+MatchKind = Literal["command", "yes", "no", "stop", "unknown", "ambiguous", "incomplete"]
 
 STOP_WORDS = frozenset({"stop", "halt", "freeze", "abort", "emergency"})
 YES_WORDS = frozenset({"yes", "yeah", "yep", "sure", "ok", "okay", "correct", "right", "go", "do"})
 NO_WORDS = frozenset({"no", "nope", "not", "wrong", "other", "cancel", "dont"})
-DEICTIC_WORDS = ("it", "this", "that", "there", "here", "them")
+#: words an answer to "Shall I …?" may consist of, beside the yes and no words
+_ANSWER_WORDS = frozenset(
+    {
+        "please", "ahead", "it", "that", "this", "one", "the", "is", "thats", "thanks",
+        "thank", "you", "of", "course", "absolutely", "exactly", "fine", "good", "great",
+        "alright", "all", "yup", "uh", "um", "oh", "i", "mean", "want", "a", "an", "way",
+        "definitely", "indeed", "perfect", "sounds", "do", "so", "sorry", "never", "mind",
+        "wait", "hmm", "just", "now", "for", "sure", "totally", "nah", "negative",
+        "affirmative", "with", "go", "on", "not", "quite", "at", "no",
+    }
+)
+_NO_EXTRA = frozenset({"nah", "negative", "never"})
+_YES_EXTRA = frozenset({"yup", "affirmative", "absolutely", "definitely", "perfect", "exactly"})
 _FILLER = frozenset({"the", "a", "an", "please", "can", "you", "could", "would", "robot", "now"})
 
 # Verbs a person uses for each built-in primitive, beyond the first word of its phrases.
@@ -38,20 +82,6 @@ SYNONYMS: dict[str, tuple[str, ...]] = {
     "move": ("move", "bring", "carry", "shift"),
     "rotate": ("rotate", "turn", "spin", "twist"),
 }
-_DIRECTIONS_RAD = {
-    "forward": 0.0,
-    "away": 0.0,
-    "left": math.pi / 2,
-    "back": math.pi,
-    "backward": math.pi,
-    "toward": math.pi,
-    "towards": math.pi,
-    "right": -math.pi / 2,
-}
-
-
-def tokens(text: str) -> list[str]:
-    return re.findall(r"[a-z]+|\d+(?:\.\d+)?", text.lower().replace("'", ""))
 
 
 def is_stop(text: str) -> bool:
@@ -61,19 +91,20 @@ def is_stop(text: str) -> bool:
 def classify_answer(text: str) -> Literal["yes", "no"] | None:
     """A confirmation answer; ``None`` when it is neither (the robot asks again)."""
     words = tokens(text)
-    if any(w in NO_WORDS for w in words):
+    if any(w in NO_WORDS or w in _NO_EXTRA for w in words):
         return "no"
-    if any(w in YES_WORDS for w in words):
+    if any(w in YES_WORDS or w in _YES_EXTRA for w in words):
         return "yes"
     return None
 
 
-@dataclass(frozen=True)
-class IntentSnapshot:
-    """What gaze says when the command is heard: intents ranked by confidence."""
-
-    ranked: tuple[str, ...] = ()
-    confidence: Mapping[str, float] = field(default_factory=dict)
+def answer_only(words: Sequence[str]) -> Literal["yes", "no"] | None:
+    """Yes or no when the words are *only* an answer ("yeah, go ahead", "no, the other
+    one"); a sentence with anything else in it ("do something with the mug") is not."""
+    if not words or any(w not in _ANSWER_WORDS and w not in YES_WORDS and w not in NO_WORDS
+                        and w not in _NO_EXTRA and w not in _YES_EXTRA for w in words):
+        return None
+    return classify_answer(" ".join(words))
 
 
 @dataclass(frozen=True)
@@ -90,6 +121,12 @@ class CommandMatch:
     question: str | None = None
     score: float = 0.0
     phrase: str | None = None  # the primitive's phrase, "pour the {x} into the {y}"
+    utterance: Utterance | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def ambiguous(self) -> bool:
+        """Which primitive is meant is unclear (the robot asks "put or pour?")."""
+        return self.kind == "ambiguous"
 
     def describe(self, scene: SceneGraph | None = None) -> str:
         """The command in words, for confirmation ("pour the cup into the bowl")."""
@@ -120,20 +157,206 @@ class CommandMatch:
 
 @runtime_checkable
 class CommandMatcher(Protocol):
-    def match(self, text: str, scene: SceneGraph, intent: IntentSnapshot) -> CommandMatch: ...
+    """Turns what was heard into a command; asks (via the match's question) when unsure."""
+
+    def match(
+        self, utterance: Utterance | str, scene: SceneGraph, intent: IntentSnapshot
+    ) -> CommandMatch: ...
+
+    def clarify(
+        self,
+        previous: CommandMatch,
+        utterance: Utterance | str,
+        scene: SceneGraph,
+        intent: IntentSnapshot,
+    ) -> CommandMatch: ...
 
 
-def _object_params(spec: PrimitiveSpec) -> list[str]:
-    return [p.name for p in spec.params if p.type is str]
+@dataclass(frozen=True)
+class PrimitiveChoice:
+    """Which primitive the words ask for: one (``command``), unclear between
+    ``candidates`` (``ambiguous``), or none at all (``unknown``)."""
+
+    kind: Literal["command", "ambiguous", "unknown"]
+    primitive: str | None = None
+    candidates: tuple[str, ...] = ()
+    score: float = 0.0
 
 
-class KeywordCommandMatcher:
-    """Verbs and object names by keyword; deictic words and unnamed objects from gaze."""
+class MatcherBase:
+    """Fast path, mentions, slot filling and clarification; subclasses choose the primitive
+    in :meth:`choose` from the words (object mentions already found)."""
+
+    def __init__(self, registry: PrimitiveRegistry) -> None:
+        self.registry = registry
+
+    # -- the part a subclass provides ---------------------------------------------------
+    def choose(
+        self, words: Sequence[str], mentions: Sequence[Mention], among: Sequence[str] | None = None
+    ) -> PrimitiveChoice:
+        raise NotImplementedError
+
+    def verbs(self) -> frozenset[str]:
+        """Words that are verbs of some primitive (never read as unknown objects)."""
+        out: set[str] = set()
+        for spec in self.registry:
+            out |= set(SYNONYMS.get(spec.name, ())) | {spec.name}
+            for phrase in spec.phrases:
+                first = next((w for w in tokens(phrase) if w not in _FILLER), None)
+                if first:
+                    out.add(first)
+        return frozenset(out)
+
+    # -- matching -------------------------------------------------------------------------
+    def match(
+        self, utterance: Utterance | str, scene: SceneGraph, intent: IntentSnapshot
+    ) -> CommandMatch:
+        text = utterance if isinstance(utterance, str) else utterance.text
+        toks = timed_tokens(utterance)
+        words = [t.text for t in toks]
+        heard = utterance if isinstance(utterance, Utterance) else None
+        if not words:
+            return CommandMatch(
+                "unknown", text, question="Sorry, I heard nothing. What should I do?"
+            )
+        if any(w in STOP_WORDS for w in words):
+            return CommandMatch("stop", text, score=1.0)
+        answer = answer_only(words)
+        if answer is not None:
+            return CommandMatch(answer, text, score=1.0)
+        lexicon = Lexicon.of(scene)
+        mentions = find_mentions(toks, lexicon, self.verbs())
+        choice = self.choose(words, mentions)
+        filler = SlotFiller(scene, lexicon, intent)
+        if choice.kind == "unknown":
+            target = self._gazed_name(filler, intent)
+            return CommandMatch(
+                "unknown", text, score=choice.score, utterance=heard,
+                question=f"What should I do with {target}?" if target else "What should I do?",
+            )
+        if choice.kind == "ambiguous":
+            return self._ambiguous(text, heard, choice, filler, mentions, toks)
+        return self._fill(self.registry.get(choice.primitive), text, heard, toks, mentions,
+                          filler, choice.score)
+
+    def _ambiguous(
+        self,
+        text: str,
+        heard: Utterance | None,
+        choice: PrimitiveChoice,
+        filler: SlotFiller,
+        mentions: Sequence[Mention],
+        toks: Sequence[Token],
+    ) -> CommandMatch:
+        options = " or ".join(choice.candidates)
+        spec = self.registry.get(choice.candidates[0])
+        fill = filler.fill(spec, mentions, toks, toks[0].t_s if toks else None)
+        slots = object_slots(spec)
+        first = fill.params.get(slots[0]) if slots else None
+        thing = filler.name_of(first) if isinstance(first, str) else "it"
+        return CommandMatch(
+            "ambiguous", text, candidates=choice.candidates, score=choice.score,
+            question=f"Do you want me to {options} {thing}?", utterance=heard,
+        )
+
+    def _fill(
+        self,
+        spec: PrimitiveSpec,
+        text: str,
+        heard: Utterance | None,
+        toks: Sequence[Token],
+        mentions: Sequence[Mention],
+        filler: SlotFiller,
+        score: float,
+        given: Mapping[str, Any] | None = None,
+    ) -> CommandMatch:
+        fill = filler.fill(spec, mentions, toks, toks[0].t_s if toks else None, given)
+        if fill.missing:
+            return CommandMatch(
+                "incomplete", text, primitive=spec.name, params=fill.params,
+                missing=tuple(fill.missing), question=fill.question, score=score,
+                utterance=heard,
+            )
+        return CommandMatch("command", text, primitive=spec.name, params=fill.params,
+                            score=score, phrase=_phrase(spec, fill.params), utterance=heard)
+
+    @staticmethod
+    def _gazed_name(filler: SlotFiller, intent: IntentSnapshot) -> str | None:
+        best = intent.best
+        return filler.name_of(best) if best is not None and filler.scene.has(best) else None
+
+    # -- clarification ----------------------------------------------------------------------
+    def clarify(
+        self,
+        previous: CommandMatch,
+        utterance: Utterance | str,
+        scene: SceneGraph,
+        intent: IntentSnapshot,
+    ) -> CommandMatch:
+        """Reads the answer to ``previous.question`` into it: a primitive's name for
+        "put or pour?", an object for "into which container?". A complete new command
+        replaces the old one; an answer that fills nothing is matched on its own."""
+        answer = self.match(utterance, scene, intent)
+        toks = timed_tokens(utterance)
+        words = [t.text for t in toks]
+        new_command = answer.kind == "command" and any(w in self.verbs() for w in words)
+        if new_command or answer.kind == "stop" or previous.kind not in ("ambiguous", "incomplete"):
+            return answer
+        lexicon = Lexicon.of(scene)
+        filler = SlotFiller(scene, lexicon, intent)
+        old = previous.utterance or previous.text
+        old_toks = timed_tokens(old)
+        old_mentions = find_mentions(old_toks, lexicon, self.verbs())
+        if previous.kind == "ambiguous":
+            choice = self.choose(words, find_mentions(toks, lexicon, self.verbs()),
+                                 among=previous.candidates)
+            if choice.kind != "command" or choice.primitive not in previous.candidates:
+                return replace(previous, question=previous.question)
+            return self._fill(self.registry.get(choice.primitive), previous.text,
+                              previous.utterance, old_toks, old_mentions, filler, choice.score)
+        if previous.primitive is None:
+            return answer
+        spec = self.registry.get(previous.primitive)
+        new_mentions = [
+            # the answer names the missing slot whatever preposition it uses
+            replace(m, relation=None) for m in find_mentions(toks, lexicon, self.verbs())
+            if m.relation != "from"
+        ]
+        if not new_mentions:
+            return replace(previous, question=previous.question)
+        given = {k: v for k, v in previous.params.items() if k not in previous.missing}
+        slot = previous.missing[0]
+        fill = filler.fill(_only(spec, slot), new_mentions[:1], toks,
+                           toks[0].t_s if toks else None, check_glance=False)
+        if slot not in fill.params:
+            return replace(previous, question=fill.question or previous.question)
+        given[slot] = fill.params[slot]
+        return self._fill(spec, f"{previous.text} {answer.text}", previous.utterance, old_toks,
+                          [], filler, previous.score, given=given)
+
+
+def _only(spec: PrimitiveSpec, slot: str) -> PrimitiveSpec:
+    """``spec`` with just one object parameter, to resolve an answer into that slot."""
+    return replace(spec, params=tuple(p for p in spec.params if p.name == slot))
+
+
+def _phrase(spec: PrimitiveSpec, params: Mapping[str, Any]) -> str | None:
+    """The first phrase whose fields are all filled (so no "{y}" is left to say)."""
+    for phrase in spec.phrases:
+        fields = set(re.findall(r"{(\w+)}", phrase))
+        if fields <= set(params):
+            return phrase
+    return None
+
+
+class KeywordCommandMatcher(MatcherBase):
+    """Chooses the primitive by its verbs (the registry's phrases plus :data:`SYNONYMS`):
+    no model to load. Two primitives' verbs in one sentence are ambiguous."""
 
     def __init__(
         self, registry: PrimitiveRegistry, synonyms: Mapping[str, Sequence[str]] | None = None
     ) -> None:
-        self.registry = registry
+        super().__init__(registry)
         self.synonyms = dict(SYNONYMS if synonyms is None else synonyms)
         self._verbs = self._verb_table()
 
@@ -149,137 +372,19 @@ class KeywordCommandMatcher:
                 verbs.setdefault(w, set()).add(spec.name)
         return verbs
 
-    def match(self, text: str, scene: SceneGraph, intent: IntentSnapshot) -> CommandMatch:
-        words = tokens(text)
-        if not words:
-            return CommandMatch(
-                "unknown", text, question="Sorry, I heard nothing. What should I do?"
-            )
-        if any(w in STOP_WORDS for w in words):
-            return CommandMatch("stop", text, score=1.0)
+    def choose(
+        self, words: Sequence[str], mentions: Sequence[Mention], among: Sequence[str] | None = None
+    ) -> PrimitiveChoice:
         found: list[str] = []
         for w in words:
             for name in sorted(self._verbs.get(w, ())):
-                if name not in found:
+                if name not in found and (among is None or name in among):
                     found.append(name)
-        found = self._prefer_exact(found, words)
-        target = self._label(intent.ranked[0], scene) if intent.ranked else "object"
-        if not found:
-            return CommandMatch("unknown", text, question=f"What should I do with the {target}?")
-        if len(found) > 1:
-            options = " or ".join(found)
-            return CommandMatch(
-                "ambiguous",
-                text,
-                candidates=tuple(found),
-                question=f"Do you want me to {options} the {target}?",
-            )
-        spec = self.registry.get(found[0])
-        return self._fill(spec, text, words, scene, intent)
-
-    def _prefer_exact(self, found: list[str], words: list[str]) -> list[str]:
-        """A word that is itself a primitive's name wins over synonyms ("pick up" vs "get")."""
         exact = [name for name in found if name in words]
-        return exact if len(exact) == 1 else found
-
-    @staticmethod
-    def _label(obj_id: str, scene: SceneGraph) -> str:
-        return scene.object(obj_id).label if scene.has(obj_id) else obj_id
-
-    def _mentions(self, words: list[str], scene: SceneGraph, intent: IntentSnapshot) -> list[str]:
-        """Object (or support) ids named or pointed at, in the order they were said."""
-        by_label: dict[str, list[str]] = {}
-        for obj in scene.objects():
-            by_label.setdefault(obj.label.lower(), []).append(obj.id)
-            by_label.setdefault(obj.id.lower(), []).append(obj.id)
-        for sup in scene.supports():
-            by_label.setdefault(sup.label.lower(), []).append(sup.id)
-            by_label.setdefault(sup.id.lower(), []).append(sup.id)
-        gaze_queue = list(intent.ranked)
-        out: list[str] = []
-        for w in words:
-            singular = w[:-1] if w.endswith("s") and w[:-1] in by_label else w
-            if singular in by_label:
-                ids = by_label[singular]
-                ranked = [i for i in intent.ranked if i in ids]
-                out.append(ranked[0] if ranked else ids[0])
-            elif w in DEICTIC_WORDS:
-                pick = next((i for i in gaze_queue if i not in out), None)
-                if pick is not None:
-                    out.append(pick)
-        return out
-
-    def _fill(
-        self,
-        spec: PrimitiveSpec,
-        text: str,
-        words: list[str],
-        scene: SceneGraph,
-        intent: IntentSnapshot,
-    ) -> CommandMatch:
-        params: dict[str, Any] = {}
-        mentions = self._mentions(words, scene, intent)
-        obj_params = _object_params(spec)
-        for name in obj_params:
-            if mentions:
-                params[name] = mentions.pop(0)
-        if obj_params and obj_params[0] not in params and intent.ranked:
-            params[obj_params[0]] = intent.ranked[0]  # "pour into the bowl": x is the glanced one
-        params.update(self._quantities(spec, words))
-        missing = tuple(p.name for p in spec.params if p.required and p.name not in params)
-        if missing:
-            x_id = params.get(obj_params[0]) if obj_params else None
-            first = self._label(x_id, scene) if x_id else "it"
-            if obj_params and missing[0] == obj_params[0]:
-                question = "Which object do you mean? Please look at it."
-            elif missing[0] in obj_params:
-                question = f"Where should I {spec.name} the {first}?"
-            else:
-                question = f"How far or how much should I {spec.name} the {first}?"
-            return CommandMatch(
-                "incomplete",
-                text,
-                primitive=spec.name,
-                params=params,
-                missing=missing,
-                question=question,
-                score=0.5,
-            )
-        return CommandMatch("command", text, primitive=spec.name, params=params, score=1.0,
-                            phrase=self._phrase(spec, params))
-
-    @staticmethod
-    def _phrase(spec: PrimitiveSpec, params: Mapping[str, Any]) -> str | None:
-        """The first phrase whose fields are all filled (so no "{y}" is left to say)."""
-        for phrase in spec.phrases:
-            fields = set(re.findall(r"{(\w+)}", phrase))
-            if fields <= set(params):
-                return phrase
-        return None
-
-    @staticmethod
-    def _quantities(spec: PrimitiveSpec, words: list[str]) -> dict[str, float]:
-        """Distances ("10 cm"), angles ("90 degrees") and directions ("left") for float ports."""
-        out: dict[str, float] = {}
-        numbers = [(i, float(w)) for i, w in enumerate(words) if re.fullmatch(r"\d+(\.\d+)?", w)]
-        for p in spec.params:
-            if p.type is not float:
-                continue
-            name = p.name.lower()
-            if "direction" in name:
-                for w in words:
-                    if w in _DIRECTIONS_RAD:
-                        out[p.name] = _DIRECTIONS_RAD[w]
-                        break
-            elif "angle" in name or "yaw" in name:
-                for i, value in numbers:
-                    unit = words[i + 1] if i + 1 < len(words) else "degrees"
-                    out[p.name] = value if unit.startswith("rad") else math.radians(value)
-                    break
-            elif "distance" in name or name.endswith("_m"):
-                for i, value in numbers:
-                    unit = words[i + 1] if i + 1 < len(words) else "cm"
-                    scale = {"m": 1.0, "meter": 1.0, "meters": 1.0, "mm": 0.001}.get(unit, 0.01)
-                    out[p.name] = value * scale
-                    break
-        return out
+        if len(exact) == 1:
+            found = exact  # a primitive's own name wins over synonyms ("pick up" vs "get")
+        if not found:
+            return PrimitiveChoice("unknown")
+        if len(found) > 1:
+            return PrimitiveChoice("ambiguous", candidates=tuple(found), score=0.5)
+        return PrimitiveChoice("command", found[0], score=1.0)

@@ -1,0 +1,138 @@
+"""``glance-say parse`` and ``glance-say listen``: the language path from the command line.
+
+Each ``add_*`` function adds a parser with ``handler(args, console) -> int`` as its default,
+so :mod:`glance_say_bt.cli` wires it with one call.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import IO, Any
+
+from rich.console import Console
+
+from glance_say_bt.dialogue.history import IntentSnapshot
+from glance_say_bt.dialogue.matcher import CommandMatcher, KeywordCommandMatcher
+from glance_say_bt.dialogue.parse import ParseResult, parse_utterance
+from glance_say_bt.topology.scene_graph import SceneGraph
+
+DEFAULT_SCENE = "demo"
+
+
+def load_scene_graph(name_or_path: str) -> SceneGraph:
+    """A scene graph from a scene-graph JSON file (``SceneGraph.to_json``) or from a
+    packaged or file scene of the simulated world (built to read its objects)."""
+    path = Path(name_or_path)
+    if path.suffix == ".json" and path.is_file():
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if isinstance(data, dict) and "supports" in data:
+            return SceneGraph.from_dict(data)
+    from glance_say_bt.sim.twin import make_twin  # MuJoCo: only when a sim scene is asked for
+
+    return make_twin(name_or_path).scene
+
+
+def build_matcher(kind: str) -> CommandMatcher:
+    import glance_say_bt.primitives  # noqa: F401  (registers the built-in primitives)
+    from glance_say_bt.registry import DEFAULT_REGISTRY
+
+    if kind == "keyword":
+        return KeywordCommandMatcher(DEFAULT_REGISTRY)
+    from glance_say_bt.dialogue.embedding import EmbeddingCommandMatcher
+
+    return EmbeddingCommandMatcher(DEFAULT_REGISTRY)
+
+
+def _intent(scene: SceneGraph, look: str | None) -> IntentSnapshot:
+    if look is None:
+        return IntentSnapshot()
+    if not scene.has(look):
+        ids = sorted(o.id for o in scene.objects())
+        raise ValueError(f"--look {look!r}: no such object in the scene; objects: {ids}")
+    return IntentSnapshot((look,), {look: 1.0})
+
+
+def _add_language_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--scene",
+        default=DEFAULT_SCENE,
+        metavar="NAME|FILE",
+        help=f"the objects words can name: a packaged sim scene, a scene file, or a scene-graph "
+        f"JSON file (default {DEFAULT_SCENE!r})",
+    )
+    p.add_argument(
+        "--look",
+        metavar="OBJECT",
+        help="the object the user is looking at (fills 'it', 'that' and unnamed objects)",
+    )
+    p.add_argument(
+        "--matcher",
+        choices=("embedding", "keyword"),
+        default="embedding",
+        help="embedding: the paper's sentence-embedding matcher (default); keyword: verbs only",
+    )
+
+
+def cmd_parse(args: argparse.Namespace, console: Console, stdin: IO[str] | None = None) -> int:
+    scene = load_scene_graph(args.scene)
+    intent = _intent(scene, args.look)
+    matcher = build_matcher(args.matcher)
+    if args.text == "-":
+        return _parse_lines(matcher, scene, intent, stdin or sys.stdin, args.json)
+    result = parse_utterance(matcher, args.text, scene, intent)
+    _print_result(result, console, as_json=args.json)
+    return 0
+
+
+def _parse_lines(
+    matcher: CommandMatcher, scene: SceneGraph, intent: IntentSnapshot, stream: IO[str],
+    as_json: bool,
+) -> int:
+    """One JSON object per input line, flushed as it is made (the model loads once)."""
+    for line in stream:
+        text = line.rstrip("\n")
+        try:
+            record: dict[str, Any] = parse_utterance(matcher, text, scene, intent).to_json()
+        except Exception as exc:  # one bad line must not end the stream
+            record = {"kind": "unknown", "primitive": None, "ambiguous": False, "args": {},
+                      "score": 0.0, "error": f"{type(exc).__name__}: {exc}"}
+        record["text"] = text
+        sys.stdout.write(json.dumps(record) + "\n" if as_json else _line(record) + "\n")
+        sys.stdout.flush()
+    return 0
+
+
+def _line(record: dict[str, Any]) -> str:
+    what = record["primitive"] or record["kind"]
+    if record.get("ambiguous"):
+        what = "ambiguous: " + " or ".join(record.get("candidates", []))
+    args = ", ".join(f"{k}={v}" for k, v in record["args"].items())
+    ask = f"  -> asks: {record['question']}" if record.get("question") else ""
+    return f"{record['text']!r}: {what}({args}) score {record['score']:.2f}{ask}"
+
+
+def _print_result(result: ParseResult, console: Console, *, as_json: bool) -> None:
+    record = result.to_json()
+    if as_json:
+        sys.stdout.write(json.dumps(record) + "\n")
+        return
+    console.print(json.dumps(record, indent=2), markup=False, highlight=False)
+
+
+def add_parse_subcommand(sub: Any) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "parse",
+        help="match a spoken command's text to a primitive and its objects",
+        description="Prints {kind, primitive, ambiguous, args, score} (and the robot's "
+        "question when something is unclear) for TEXT; with TEXT '-', reads one utterance per "
+        "line from stdin and prints one result per line, the model loaded once.",
+    )
+    p.add_argument("text", metavar="TEXT", help="what the user said, or '-' for stdin lines")
+    p.add_argument("--json", action="store_true", help="compact JSON, one object per line")
+    _add_language_options(p)
+    p.set_defaults(handler=cmd_parse)
+    return p
+

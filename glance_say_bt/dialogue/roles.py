@@ -1,0 +1,443 @@
+"""Which objects a command's words name or point at, and which parameter each one fills.
+
+Speech names objects three ways: by name ("the green bowl"), by pointing words whose
+referent is wherever the eyes were when the word was said ("put *that* *there*"), or not at
+all ("pour it into the bowl" with the cup glanced at, "pick it up"). This module finds the
+mentions in the words, gives each one its role (the thing acted on, or the destination after
+"into", "on", "next to", "there"), and resolves it against the scene graph and the intent
+history at the word's own time. It never guesses: a name that fits nothing in the scene, a
+name that fits two objects no glance tells apart, or a name that disagrees with the glance
+becomes a question.
+
+Both command matchers (keyword and embedding) use it; they differ only in how they choose
+the primitive.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from glance_say_bt.dialogue.history import IntentSnapshot
+from glance_say_bt.dialogue.io import Utterance
+from glance_say_bt.registry import PrimitiveSpec
+from glance_say_bt.topology.scene_graph import SceneGraph
+
+DEICTIC_WORDS = ("it", "this", "that", "these", "those", "them", "there", "here")
+PLACE_DEICTICS = frozenset({"there", "here"})
+DETERMINERS = frozenset({"the", "a", "an", "my", "your", "that", "this", "these", "those"})
+#: words after which a mention is where the object goes, and the relation they say
+DESTINATION_WORDS: dict[str, str] = {
+    "into": "in", "in": "in", "inside": "in", "onto": "on", "on": "on", "to": "to",
+    "next": "next to", "beside": "next to", "near": "next to", "by": "next to",
+    "over": "on", "atop": "on",
+}
+SOURCE_WORDS = frozenset({"from", "off", "out", "of"})
+#: words that are never object nouns, so "the left one" or "the other" is not an unknown
+#: object (directions, ordinals, quantities, and the pronoun "one")
+NOT_NOUNS = frozenset(
+    {
+        "one", "other", "left", "right", "front", "back", "top", "bottom", "side", "middle",
+        "first", "second", "third", "last", "same", "way", "whole", "rest", "table",
+        "big", "small", "little", "large", "tall", "short", "empty", "full", "new", "old",
+        "around", "over", "up", "down", "away", "please", "now", "again", "too",
+    }
+)
+_COLOURS = frozenset(
+    {
+        "red", "green", "blue", "yellow", "orange", "purple", "pink", "white", "grey", "gray",
+        "black", "brown", "cyan",
+    }
+)
+_DIRECTIONS_RAD = {
+    "forward": 0.0, "away": 0.0, "left": math.pi / 2, "back": math.pi, "backward": math.pi,
+    "backwards": math.pi, "toward": math.pi, "towards": math.pi, "right": -math.pi / 2,
+}
+
+
+def tokens(text: str) -> list[str]:
+    """Lower-case words and numbers; apostrophes dropped ("don't" → "dont")."""
+    return re.findall(r"[a-z]+|\d+(?:\.\d+)?", text.lower().replace("'", "").replace("’", ""))
+
+
+@dataclass(frozen=True)
+class Token:
+    """One word as heard, with the clock time it was said (``None`` for typed text)."""
+
+    text: str
+    t_s: float | None
+
+
+def timed_tokens(utterance: Utterance | str) -> list[Token]:
+    """The utterance's words; each token of a recognised word carries that word's start."""
+    if isinstance(utterance, str):
+        return [Token(w, None) for w in tokens(utterance)]
+    if utterance.words:
+        return [Token(w, word.start_s) for word in utterance.words for w in tokens(word.text)]
+    return [Token(w, None) for w in tokens(utterance.text)]
+
+
+@dataclass(frozen=True)
+class Lexicon:
+    """The scene's object words: labels (and id words) and colours, to object ids."""
+
+    by_label: Mapping[str, tuple[str, ...]]
+    by_colour: Mapping[str, tuple[str, ...]]
+    label_of: Mapping[str, str]
+
+    @staticmethod
+    def of(scene: SceneGraph, extra_nouns: Iterable[str] = ()) -> Lexicon:
+        by_label: dict[str, list[str]] = {}
+        by_colour: dict[str, list[str]] = {}
+        label_of: dict[str, str] = {}
+        for obj in scene.objects():
+            label_of[obj.id] = obj.label.lower()
+            for word in {obj.label.lower(), *_id_words(obj.id, obj.label)}:
+                by_label.setdefault(word, []).append(obj.id)
+            colour = obj.attributes.get("colour") if obj.attributes else None
+            if isinstance(colour, str):
+                by_colour.setdefault(colour.lower(), []).append(obj.id)
+        for sup in scene.supports():
+            label_of[sup.id] = sup.label.lower()
+            by_label.setdefault(sup.label.lower(), []).append(sup.id)
+        for noun in extra_nouns:
+            by_label.setdefault(noun.lower(), [])
+        return Lexicon(
+            {k: tuple(v) for k, v in by_label.items()},
+            {k: tuple(v) for k, v in by_colour.items()},
+            label_of,
+        )
+
+    def label(self, word: str) -> str | None:
+        """``word`` as a known label, plural folded ("cups" → "cup", "boxes" → "box")."""
+        if word in self.by_label:
+            return word
+        for cut in ("es", "s"):
+            if word.endswith(cut) and word[: -len(cut)] in self.by_label:
+                return word[: -len(cut)]
+        return None
+
+
+def _id_words(obj_id: str, label: str) -> set[str]:
+    """An id such as ``bowl_green`` is also a name ("bowl"), but its colour part is not."""
+    words = {obj_id.lower()}
+    parts = [p for p in re.split(r"[_\W\d]+", obj_id.lower()) if p]
+    words |= {p for p in parts if p not in _COLOURS and len(p) > 2}
+    return words
+
+
+@dataclass(frozen=True)
+class Mention:
+    """A span of the words that names or points at one object."""
+
+    index: int  # first token of the span
+    words: tuple[str, ...]
+    t_s: float | None  # when its head word was said
+    label: str | None = None
+    colour: str | None = None
+    deictic: str | None = None
+    unknown: str | None = None  # a noun nothing in the scene is called
+    relation: str | None = None  # "in", "on", "next to", "to" (a destination), "from"
+
+    @property
+    def is_destination(self) -> bool:
+        return self.relation is not None and self.relation != "from"
+
+    @property
+    def spoken(self) -> str:
+        return " ".join(self.words)
+
+
+def find_mentions(
+    toks: Sequence[Token], lexicon: Lexicon, not_nouns: Iterable[str] = ()
+) -> list[Mention]:
+    """Object mentions in word order. ``not_nouns`` adds words (the verbs) that must never
+    be read as an unknown object after a determiner."""
+    skip = NOT_NOUNS | frozenset(not_nouns) | frozenset(DESTINATION_WORDS) | SOURCE_WORDS
+    words = [t.text for t in toks]
+    out: list[Mention] = []
+    i = 0
+    while i < len(words):
+        w = words[i]
+        start = i
+        det = w if w in DETERMINERS else None
+        j = i + 1 if det else i
+        colour = words[j] if j < len(words) and words[j] in _COLOURS else None
+        k = j + 1 if colour else j
+        label = lexicon.label(words[k]) if k < len(words) else None
+        if label is not None:
+            deictic = det if det in DEICTIC_WORDS else None
+            out.append(Mention(start, tuple(words[start : k + 1]), toks[k].t_s, label, colour,
+                               deictic, relation=_relation(words, start)))
+            i = k + 1
+            continue
+        if colour is not None and (det or (k < len(words) and words[k] == "one")):
+            end = k + 1 if k < len(words) and words[k] == "one" else k
+            out.append(Mention(start, tuple(words[start:end]), toks[j].t_s, None, colour,
+                               relation=_relation(words, start)))
+            i = max(end, i + 1)
+            continue
+        if w in DEICTIC_WORDS:
+            # "that one", "this thing": the pointing word is the head
+            end = i + 1
+            if end < len(words) and words[end] in ("one", "thing", "object"):
+                end += 1
+            rel = _relation(words, start)
+            if w in PLACE_DEICTICS:
+                rel = rel or "to"  # "there" is always where something goes
+            out.append(Mention(start, tuple(words[start:end]), toks[i].t_s, deictic=w,
+                               relation=rel))
+            i = end
+            continue
+        if det and k < len(words) and words[k] not in skip and words[k] not in DETERMINERS \
+                and words[k].isalpha() and words[k] not in DEICTIC_WORDS:
+            noun = " ".join(([colour] if colour else []) + [words[k]])
+            out.append(Mention(start, tuple(words[start : k + 1]), toks[k].t_s, colour=colour,
+                               unknown=noun, relation=_relation(words, start)))
+            i = k + 1
+            continue
+        i += 1
+    return out
+
+
+def _relation(words: Sequence[str], start: int) -> str | None:
+    """The relation word just before a mention ("into the bowl", "next to the plate")."""
+    for back in (1, 2):
+        if start - back < 0:
+            break
+        w = words[start - back]
+        if w in SOURCE_WORDS:
+            return "from"
+        if w in DESTINATION_WORDS:
+            if w == "to" and start - back - 1 >= 0 and words[start - back - 1] == "next":
+                return "next to"
+            return DESTINATION_WORDS[w]
+        if w not in ("the", "a", "an", "of"):
+            break
+    return None
+
+
+@dataclass
+class SlotFill:
+    """Parameters found for one primitive, and what is still unclear (with the question)."""
+
+    params: dict[str, Any] = field(default_factory=dict)
+    missing: list[str] = field(default_factory=list)
+    question: str | None = None
+    named: dict[str, Mention] = field(default_factory=dict)  # slot -> the mention that filled it
+
+    @property
+    def complete(self) -> bool:
+        return not self.missing
+
+
+def object_slots(spec: PrimitiveSpec) -> list[str]:
+    return [p.name for p in spec.params if p.type is str]
+
+
+class SlotFiller:
+    """Fills a primitive's object parameters from mentions, the scene and the gaze history."""
+
+    def __init__(self, scene: SceneGraph, lexicon: Lexicon, intent: IntentSnapshot) -> None:
+        self.scene, self.lexicon, self.intent = scene, lexicon, intent
+
+    def name_of(self, obj_id: str) -> str:
+        label = self.lexicon.label_of.get(obj_id, obj_id)
+        same = self.lexicon.by_label.get(label, ())
+        colour = self._colour(obj_id)
+        if len(same) > 1 and colour:
+            return f"the {colour} {label}"
+        return f"the {label}"
+
+    def _colour(self, obj_id: str) -> str | None:
+        for colour, ids in self.lexicon.by_colour.items():
+            if obj_id in ids:
+                return colour
+        return None
+
+    def fill(
+        self,
+        spec: PrimitiveSpec,
+        mentions: Sequence[Mention],
+        toks: Sequence[Token],
+        first_t_s: float | None,
+        given: Mapping[str, Any] | None = None,
+        check_glance: bool = True,
+    ) -> SlotFill:
+        """``check_glance``: ask when the first slot's name disagrees with the glance (off
+        for an answer to a question, which names what the robot asked about)."""
+        slots = object_slots(spec)
+        out = SlotFill(params=dict(given or {}))
+        usable = [m for m in mentions if m.relation != "from"]
+        sources = [m for m in usable if not m.is_destination]
+        dests = [m for m in usable if m.is_destination]
+        assignment: dict[str, Mention] = {}
+        free = [s for s in slots if s not in out.params]
+        if len(slots) >= 2:
+            last = slots[-1]
+            if dests and last in free:
+                assignment[last] = dests[0]
+                free.remove(last)
+                sources += dests[1:]
+            for slot in list(free):
+                if sources:
+                    assignment[slot] = sources.pop(0)
+                    free.remove(slot)
+        elif slots and free and (sources or dests):
+            assignment[slots[0]] = (sources or dests)[0]
+        # resolve named mentions first, so a pointing word never takes an object named
+        # elsewhere in the same sentence
+        order = sorted(
+            assignment, key=lambda s: (assignment[s].deictic is not None, assignment[s].index)
+        )
+        for slot in order:
+            obj, question = self._resolve(
+                assignment[slot], set(out.params.values()), assignment,
+                check_glance=check_glance and bool(slots) and slot == slots[0],
+            )
+            if obj is None:
+                out.missing.append(slot)
+                out.question = out.question or question
+            else:
+                out.params[slot] = obj
+                out.named[slot] = assignment[slot]
+        if slots and slots[0] not in out.params and slots[0] not in out.missing:
+            gazed = self._glanced(first_t_s, exclude=set(out.params.values()))
+            if gazed is not None:
+                out.params[slots[0]] = gazed  # "pour into the bowl": x is the glanced one
+        for slot in slots:
+            if slot not in out.params and slot not in out.missing:
+                out.missing.append(slot)
+        out.missing = [s for s in slots if s in out.missing]  # parameter order
+        out.params.update(quantities(spec, [t.text for t in toks]))
+        required = {p.name for p in spec.params if p.required}
+        out.missing = [s for s in out.missing if s in required]
+        if out.missing and out.question is None:
+            out.question = self._ask_for(spec, out.missing[0], out.params)
+        # parameter order: the tree offers candidates for the first one (OfferCandidate)
+        order = [p.name for p in spec.params]
+        out.params = {k: out.params[k] for k in sorted(out.params, key=_rank_in(order))}
+        return out
+
+    def _glanced(self, t_s: float | None, exclude: set[Any]) -> str | None:
+        snap = self.intent.at(t_s)
+        return next((k for k in snap.ranked if k not in exclude and self.scene.has(k)), None)
+
+    def _resolve(
+        self,
+        m: Mention,
+        taken: set[Any],
+        assignment: Mapping[str, Mention],
+        check_glance: bool = True,
+    ) -> tuple[str | None, str | None]:
+        """The object a mention means, or the question to ask. ``check_glance``: a name
+        that disagrees with the glance at its word time is asked about (only for the slot
+        gaze selects; a destination is often named while the eyes are still on the object)."""
+        if m.unknown is not None:
+            return None, f"I don't see a {m.unknown} here. Which object do you mean?"
+        if m.deictic is not None and m.label is None and m.colour is None:
+            obj = self._glanced(m.t_s, exclude=taken)
+            if obj is None:
+                where = "where" if m.deictic in PLACE_DEICTICS else "which object"
+                return None, f"Sorry, I did not see {where} you meant. Please look at it."
+            return obj, None
+        ids = self._candidates(m)
+        said = " ".join(w for w in (m.colour, m.label) if w)
+        if not ids:
+            return None, f"I don't see a {said or 'thing like that'} here. Which one do you mean?"
+        ids = [i for i in ids if i not in taken] or ids
+        snap = self.intent.at(m.t_s)
+        glanced = [k for k in snap.ranked if k in ids]
+        if len(ids) == 1:
+            obj = ids[0]
+        elif glanced:
+            obj = glanced[0]
+        else:
+            options = " or ".join(self.name_of(i) for i in ids[:3])
+            return None, f"Which {m.label or 'one'} do you mean, {options}?"
+        best = snap.best
+        named_elsewhere = {
+            i for other in assignment.values() if other is not m for i in self._candidates(other)
+        }
+        if (
+            check_glance
+            and best is not None
+            and best != obj
+            and best not in ids
+            and best not in named_elsewhere
+            and best not in taken
+            and m.deictic is None
+            and self.lexicon.label_of.get(best) != m.label
+            and snap.confidence.get(best, 0.0) > 0.0
+            and not self._stacked(best, obj)
+        ):
+            return None, (
+                f"You said {self.name_of(obj)}, but you are looking at {self.name_of(best)}. "
+                "Which one do you mean?"
+            )
+        return obj, None
+
+    def _stacked(self, a: str, b: str) -> bool:
+        """One rests on or in the other: looking at the box on the cup is looking at the cup."""
+        if not (self.scene.has(a) and self.scene.has(b)):
+            return False
+        return any(
+            x in self.scene.above(y) or x in self.scene.contents(y) for x, y in ((a, b), (b, a))
+        )
+
+    def _candidates(self, m: Mention) -> list[str]:
+        if m.label is not None:
+            ids = list(self.lexicon.by_label.get(m.label, ()))
+            if m.colour is not None:
+                ids = [i for i in ids if i in self.lexicon.by_colour.get(m.colour, ())]
+            return [i for i in ids if self.scene.has(i)]
+        if m.colour is not None:
+            return [i for i in self.lexicon.by_colour.get(m.colour, ()) if self.scene.has(i)]
+        return []
+
+    def _ask_for(self, spec: PrimitiveSpec, slot: str, params: Mapping[str, Any]) -> str:
+        slots = object_slots(spec)
+        first = params.get(slots[0]) if slots else None
+        thing = self.name_of(first) if isinstance(first, str) and self.scene.has(first) else "it"
+        if slots and slot == slots[0]:
+            return "Which object do you mean? Please look at it."
+        if spec.name == "pour":
+            return f"Pour {thing} into which container?"
+        if slot in slots:
+            return f"Where should I {spec.name} {thing}?"
+        return f"How far or how much should I {spec.name} {thing}?"
+
+
+def _rank_in(order: Sequence[str]) -> Any:
+    return lambda name: order.index(name) if name in order else len(order)
+
+
+def quantities(spec: PrimitiveSpec, words: Sequence[str]) -> dict[str, float]:
+    """Distances ("10 cm"), angles ("90 degrees") and directions ("left") for float ports."""
+    out: dict[str, float] = {}
+    numbers = [(i, float(w)) for i, w in enumerate(words) if re.fullmatch(r"\d+(\.\d+)?", w)]
+    for p in spec.params:
+        if p.type is not float:
+            continue
+        name = p.name.lower()
+        if "direction" in name:
+            for w in words:
+                if w in _DIRECTIONS_RAD:
+                    out[p.name] = _DIRECTIONS_RAD[w]
+                    break
+        elif "angle" in name or "yaw" in name:
+            for i, value in numbers:
+                unit = words[i + 1] if i + 1 < len(words) else "degrees"
+                out[p.name] = value if unit.startswith("rad") else math.radians(value)
+                break
+        elif "distance" in name or name.endswith("_m"):
+            for i, value in numbers:
+                unit = words[i + 1] if i + 1 < len(words) else "cm"
+                scale = {"m": 1.0, "meter": 1.0, "meters": 1.0, "metre": 1.0, "metres": 1.0,
+                         "mm": 0.001}.get(unit, 0.01)
+                out[p.name] = value * scale
+                break
+    return out
