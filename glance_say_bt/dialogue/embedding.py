@@ -16,6 +16,7 @@ Never guess: a best score below ``min_score`` or a margin to the runner-up below
 from __future__ import annotations
 
 import os
+import re
 import threading
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,11 +24,22 @@ from typing import Any
 
 import numpy as np
 
-from glance_say_bt.dialogue.matcher import SYNONYMS, MatcherBase, PrimitiveChoice
-from glance_say_bt.dialogue.roles import Mention
+from glance_say_bt.dialogue.matcher import MatcherBase, PrimitiveChoice
+from glance_say_bt.dialogue.roles import (
+    PLACE_DEICTICS,
+    Lexicon,
+    Mention,
+    find_mentions,
+    timed_tokens,
+)
 from glance_say_bt.registry import PrimitiveRegistry
 
+VERB_PRIOR = 0.05  # added to a primitive whose verb ("slide", "clutch") was said
 MIN_SCORE = 0.5
+QUESTION_WORDS = frozenset(
+    {"what", "where", "when", "why", "who", "how", "which", "is", "are", "does", "whats"}
+)
+NO_VERB_SCORE = 0.9  # with no verb said, only a near-exact frame counts as a command
 MIN_MARGIN = 0.05
 REJECT_SCORE = 0.35
 PLACEHOLDERS = ("X", "Y", "Z", "W")
@@ -42,8 +54,8 @@ OUT_OF_SCOPE_EXAMPLES: tuple[str, ...] = (
     "look at the {x}", "count the {x}", "what time is it", "what is the weather like",
     "sing me a song", "tell me a joke", "hello robot", "how are you", "thank you",
     "turn on the light", "call my daughter", "play some music", "I am hungry",
+    "order me a {x}", "buy the {x}",
 )
-_FIELD_WORDS = frozenset({"the", "a", "an"})
 
 _models: dict[str, Any] = {}
 _models_lock = threading.Lock()
@@ -102,10 +114,12 @@ def load_sentence_model(path: str | Path | None = None) -> Any:
 
 
 def mask_objects(words: Sequence[str], mentions: Sequence[Mention]) -> str:
-    """The words with each named object phrase replaced by ``the X``, ``the Y``, … in the
-    order said; pointing words ("it", "there") stay, they belong to the sentence frame."""
+    """The words with each object phrase replaced by ``the X``, ``the Y``, … in the order
+    said (names and unknown nouns alike), and pointing words normalised: an object pointed
+    at is ``it``, a destination pointed at ``that``, a place ``there``. What is left is the
+    verb and its frame."""
     out: list[str] = []
-    spans = {m.index: m for m in mentions if m.label or m.colour}
+    spans = {m.index: m for m in mentions}
     i = n = 0
     while i < len(words):
         m = spans.get(i)
@@ -113,26 +127,33 @@ def mask_objects(words: Sequence[str], mentions: Sequence[Mention]) -> str:
             out.append(words[i])
             i += 1
             continue
-        out += ["the", PLACEHOLDERS[min(n, len(PLACEHOLDERS) - 1)]]
-        n += 1
+        if m.label or m.colour or m.unknown:
+            out += ["the", PLACEHOLDERS[min(n, len(PLACEHOLDERS) - 1)]]
+            n += 1
+        elif m.deictic in PLACE_DEICTICS:
+            out.append("there")
+        else:
+            out.append("that" if m.is_destination else "it")
         i += len(m.words)
     return " ".join(out)
 
 
+_PLACEHOLDER_LEXICON = Lexicon({p.lower(): () for p in PLACEHOLDERS}, {}, {})
+
+
 def mask_phrase(phrase: str) -> str:
-    """``"pour the {x} into the {y}"`` → ``"pour the X into the Y"``."""
-    words = phrase.replace("{", " {").replace("}", "} ").split()
-    out: list[str] = []
-    n = 0
-    for w in words:
-        if w.startswith("{") and w.endswith("}"):
-            if out and out[-1].lower() in _FIELD_WORDS:
-                out.pop()
-            out += ["the", PLACEHOLDERS[min(n, len(PLACEHOLDERS) - 1)]]
-            n += 1
-        else:
-            out.append(w.lower())
-    return " ".join(out)
+    """An example phrasing as utterances are compared: ``"pour the {x} into the {y}"`` →
+    ``"pour the X into the Y"``, ``"give the {x} a push"`` → ``"give the X the Y"``."""
+    names: dict[str, str] = {}
+
+    def field(match: re.Match[str]) -> str:
+        name = match.group(1)
+        names.setdefault(name, PLACEHOLDERS[min(len(names), len(PLACEHOLDERS) - 1)])
+        return f" the {names[name]} "
+
+    text = re.sub(r"(?:\b(?:the|a|an)\s+)?{(\w+)}", field, phrase, flags=re.IGNORECASE)
+    toks = timed_tokens(text)
+    return mask_objects([t.text for t in toks], find_mentions(toks, _PLACEHOLDER_LEXICON))
 
 
 class EmbeddingCommandMatcher(MatcherBase):
@@ -149,6 +170,7 @@ class EmbeddingCommandMatcher(MatcherBase):
         min_margin: float = MIN_MARGIN,
         reject_score: float = REJECT_SCORE,
         out_of_scope: Sequence[str] = OUT_OF_SCOPE_EXAMPLES,
+        verb_prior: float = VERB_PRIOR,
     ) -> None:
         super().__init__(registry)
         if not 0.0 <= reject_score <= min_score <= 1.0:
@@ -159,6 +181,7 @@ class EmbeddingCommandMatcher(MatcherBase):
             raise ValueError(f"min_margin must be in [0, 1), got {min_margin}")
         self.model = model if model is not None else load_sentence_model(model_path)
         self.min_score, self.min_margin, self.reject_score = min_score, min_margin, reject_score
+        self.verb_prior = verb_prior
         self._names: list[str] = []
         examples: list[str] = []
         for spec in registry:
@@ -178,9 +201,6 @@ class EmbeddingCommandMatcher(MatcherBase):
                 _example_vecs.clear()
             _example_vecs[key] = (self.model, self._embed(examples))  # the model kept alive
         self._example_vecs = _example_vecs[key][1]
-        self._verb_words = frozenset(
-            w for spec in registry for w in (*SYNONYMS.get(spec.name, ()), spec.name)
-        )
 
     def _embed(self, texts: Sequence[str]) -> np.ndarray:
         vecs = self.model.encode(
@@ -202,6 +222,9 @@ class EmbeddingCommandMatcher(MatcherBase):
     ) -> PrimitiveChoice:
         masked = mask_objects(words, mentions)
         scores = self.scores(masked)
+        said = {name for w in words for name in self.primitives_of(w)}
+        for name in said:  # the verb itself is evidence the frame alone can miss
+            scores[name] = scores.get(name, 0.0) + self.verb_prior
         named = [spec.name for spec in self.registry if spec.name in words]
         if among is None and len(named) > 1:
             # "put or pour the cup": two primitives named outright; never guess
@@ -211,13 +234,28 @@ class EmbeddingCommandMatcher(MatcherBase):
         if among is not None:
             scores = {k: v for k, v in scores.items() if k in among}
             # a one-word answer ("pour") to "put or pour?" is a name, not a sentence
-            named = [k for k in among if k in words or any(w in SYNONYMS.get(k, ()) for w in words)]
+            named = [k for k in among if k in said]
             if len(named) == 1:
                 return PrimitiveChoice("command", named[0], score=scores.get(named[0], 1.0))
         rejected = scores.pop(NOT_A_COMMAND, -1.0)
         ranked = sorted(scores.items(), key=lambda kv: -kv[1])
         if not ranked:
             return PrimitiveChoice("unknown")
+        if not said and among is None:
+            # no verb of any primitive: "the cup, the plate" names objects, not an action
+            # (ask what to do with them); a question ("what time is it?") or a sentence that
+            # names no object of the scene is no request at all
+            known = [
+                m for m in mentions
+                if ((m.label or m.colour) and not m.support)
+                or (m.deictic is not None and m.deictic not in PLACE_DEICTICS)
+            ]
+            if not known or (words and words[0] in QUESTION_WORDS):
+                return PrimitiveChoice("unknown", score=ranked[0][1])
+            if ranked[0][1] < NO_VERB_SCORE:
+                return PrimitiveChoice(
+                    "ambiguous", candidates=tuple(k for k, _ in ranked[:2]), score=ranked[0][1]
+                )
         top, s1 = ranked[0]
         if rejected >= s1 + self.min_margin:
             return PrimitiveChoice("unknown", score=s1)

@@ -64,11 +64,14 @@ _ANSWER_WORDS = frozenset(
         "alright", "all", "yup", "uh", "um", "oh", "i", "mean", "want", "a", "an", "way",
         "definitely", "indeed", "perfect", "sounds", "do", "so", "sorry", "never", "mind",
         "wait", "hmm", "just", "now", "for", "sure", "totally", "nah", "negative",
-        "affirmative", "with", "go", "on", "not", "quite", "at", "no",
+        "affirmative", "with", "go", "on", "not", "quite", "at", "no", "thing",
     }
 )
 _NO_EXTRA = frozenset({"nah", "negative", "never"})
-_YES_EXTRA = frozenset({"yup", "affirmative", "absolutely", "definitely", "perfect", "exactly"})
+_YES_EXTRA = frozenset(
+    {"yup", "affirmative", "absolutely", "definitely", "perfect", "exactly", "good", "fine",
+     "great", "alright", "sounds"}
+)
 _FILLER = frozenset({"the", "a", "an", "please", "can", "you", "could", "would", "robot", "now"})
 
 # Verbs a person uses for each built-in primitive, beyond the first word of its phrases.
@@ -187,8 +190,26 @@ class MatcherBase:
     """Fast path, mentions, slot filling and clarification; subclasses choose the primitive
     in :meth:`choose` from the words (object mentions already found)."""
 
-    def __init__(self, registry: PrimitiveRegistry) -> None:
+    def __init__(
+        self, registry: PrimitiveRegistry, synonyms: Mapping[str, Sequence[str]] | None = None
+    ) -> None:
         self.registry = registry
+        self.synonyms = dict(SYNONYMS if synonyms is None else synonyms)
+        self.verb_primitives = self._verb_table()
+
+    def _verb_table(self) -> dict[str, frozenset[str]]:
+        """Verb -> the primitives it can start: names, :data:`SYNONYMS` and the first word of
+        each phrase ("put" starts put, and move's "put the {x} next to the {place}")."""
+        verbs: dict[str, set[str]] = {}
+        for spec in self.registry:
+            words = set(self.synonyms.get(spec.name, ())) | {spec.name}
+            for phrase in spec.phrases:
+                first = next((w for w in tokens(phrase) if w not in _FILLER), None)
+                if first:
+                    words.add(first)
+            for w in words:
+                verbs.setdefault(w, set()).add(spec.name)
+        return {w: frozenset(names) for w, names in verbs.items()}
 
     # -- the part a subclass provides ---------------------------------------------------
     def choose(
@@ -196,16 +217,20 @@ class MatcherBase:
     ) -> PrimitiveChoice:
         raise NotImplementedError
 
+    def primitives_of(self, word: str) -> frozenset[str]:
+        """The primitives ``word`` is a verb of, inflections folded ("pouring", "picked",
+        "places", "putting")."""
+        table = self.verb_primitives
+        if word in table:
+            return table[word]
+        for stem in _stems(word):
+            if stem in table:
+                return table[stem]
+        return frozenset()
+
     def verbs(self) -> frozenset[str]:
         """Words that are verbs of some primitive (never read as unknown objects)."""
-        out: set[str] = set()
-        for spec in self.registry:
-            out |= set(SYNONYMS.get(spec.name, ())) | {spec.name}
-            for phrase in spec.phrases:
-                first = next((w for w in tokens(phrase) if w not in _FILLER), None)
-                if first:
-                    out.add(first)
-        return frozenset(out)
+        return frozenset(self.verb_primitives)
 
     # -- matching -------------------------------------------------------------------------
     def match(
@@ -335,6 +360,18 @@ class MatcherBase:
                           [], filler, previous.score, given=given)
 
 
+def _stems(word: str) -> list[str]:
+    """Candidate stems of an inflected verb, most likely first."""
+    out: list[str] = []
+    for suffix in ("ing", "ed", "es", "s"):
+        if word.endswith(suffix) and len(word) > len(suffix) + 2:
+            base = word[: -len(suffix)]
+            out += [base, base + "e"]
+            if len(base) > 2 and base[-1] == base[-2]:
+                out.append(base[:-1])  # "putting" -> "put", "swapped" -> "swap"
+    return out
+
+
 def _only(spec: PrimitiveSpec, slot: str) -> PrimitiveSpec:
     """``spec`` with just one object parameter, to resolve an answer into that slot."""
     return replace(spec, params=tuple(p for p in spec.params if p.name == slot))
@@ -353,31 +390,12 @@ class KeywordCommandMatcher(MatcherBase):
     """Chooses the primitive by its verbs (the registry's phrases plus :data:`SYNONYMS`):
     no model to load. Two primitives' verbs in one sentence are ambiguous."""
 
-    def __init__(
-        self, registry: PrimitiveRegistry, synonyms: Mapping[str, Sequence[str]] | None = None
-    ) -> None:
-        super().__init__(registry)
-        self.synonyms = dict(SYNONYMS if synonyms is None else synonyms)
-        self._verbs = self._verb_table()
-
-    def _verb_table(self) -> dict[str, set[str]]:
-        verbs: dict[str, set[str]] = {}
-        for spec in self.registry:
-            words = set(self.synonyms.get(spec.name, ())) | {spec.name}
-            for phrase in spec.phrases:
-                first = next((w for w in tokens(phrase) if w not in _FILLER), None)
-                if first:
-                    words.add(first)
-            for w in words:
-                verbs.setdefault(w, set()).add(spec.name)
-        return verbs
-
     def choose(
         self, words: Sequence[str], mentions: Sequence[Mention], among: Sequence[str] | None = None
     ) -> PrimitiveChoice:
         found: list[str] = []
         for w in words:
-            for name in sorted(self._verbs.get(w, ())):
+            for name in sorted(self.primitives_of(w)):
                 if name not in found and (among is None or name in among):
                     found.append(name)
         exact = [name for name in found if name in words]

@@ -35,7 +35,7 @@ DESTINATION_WORDS: dict[str, str] = {
     "next": "next to", "beside": "next to", "near": "next to", "by": "next to",
     "over": "on", "atop": "on",
 }
-SOURCE_WORDS = frozenset({"from", "off", "out", "of"})
+SOURCE_WORDS = frozenset({"from", "off", "out", "of"})  # never object nouns
 #: words that are never object nouns, so "the left one" or "the other" is not an unknown
 #: object (directions, ordinals, quantities, and the pronoun "one")
 NOT_NOUNS = frozenset(
@@ -44,8 +44,10 @@ NOT_NOUNS = frozenset(
         "first", "second", "third", "last", "same", "way", "whole", "rest", "table",
         "big", "small", "little", "large", "tall", "short", "empty", "full", "new", "old",
         "around", "over", "up", "down", "away", "please", "now", "again", "too",
+        "moment", "minute", "bit", "while", "sec", "favour", "favor", "lot",
     }
 )
+_PRONOUNS = frozenset({"you", "i", "we", "u", "it", "they", "he", "she"})
 _COLOURS = frozenset(
     {
         "red", "green", "blue", "yellow", "orange", "purple", "pink", "white", "grey", "gray",
@@ -87,6 +89,7 @@ class Lexicon:
     by_label: Mapping[str, tuple[str, ...]]
     by_colour: Mapping[str, tuple[str, ...]]
     label_of: Mapping[str, str]
+    support_labels: frozenset[str] = frozenset()  # "table": a place, not a thing to act on
 
     @staticmethod
     def of(scene: SceneGraph, extra_nouns: Iterable[str] = ()) -> Lexicon:
@@ -109,6 +112,7 @@ class Lexicon:
             {k: tuple(v) for k, v in by_label.items()},
             {k: tuple(v) for k, v in by_colour.items()},
             label_of,
+            frozenset(sup.label.lower() for sup in scene.supports()),
         )
 
     def label(self, word: str) -> str | None:
@@ -141,6 +145,7 @@ class Mention:
     deictic: str | None = None
     unknown: str | None = None  # a noun nothing in the scene is called
     relation: str | None = None  # "in", "on", "next to", "to" (a destination), "from"
+    support: bool = False  # names a support (the table), not an object
 
     @property
     def is_destination(self) -> bool:
@@ -168,10 +173,13 @@ def find_mentions(
         colour = words[j] if j < len(words) and words[j] in _COLOURS else None
         k = j + 1 if colour else j
         label = lexicon.label(words[k]) if k < len(words) else None
+        if label == "can" and k + 1 < len(words) and words[k + 1] in _PRONOUNS:
+            label = None  # "can you …": the modal verb, not the drinks can
         if label is not None:
             deictic = det if det in DEICTIC_WORDS else None
             out.append(Mention(start, tuple(words[start : k + 1]), toks[k].t_s, label, colour,
-                               deictic, relation=_relation(words, start)))
+                               deictic, relation=_relation(words, start),
+                               support=label in lexicon.support_labels))
             i = k + 1
             continue
         if colour is not None and (det or (k < len(words) and words[k] == "one")):
@@ -192,8 +200,9 @@ def find_mentions(
                                relation=rel))
             i = end
             continue
+        followed_by_of = k + 1 < len(words) and words[k + 1] == "of"  # "the contents of"
         if det and k < len(words) and words[k] not in skip and words[k] not in DETERMINERS \
-                and words[k].isalpha() and words[k] not in DEICTIC_WORDS:
+                and words[k].isalpha() and words[k] not in DEICTIC_WORDS and not followed_by_of:
             noun = " ".join(([colour] if colour else []) + [words[k]])
             out.append(Mention(start, tuple(words[start : k + 1]), toks[k].t_s, colour=colour,
                                unknown=noun, relation=_relation(words, start)))
@@ -203,20 +212,32 @@ def find_mentions(
     return out
 
 
+#: words between a relation and its object: "on top of the box", "in front of the plate"
+_RELATION_FILLERS = frozenset(
+    {"the", "a", "an", "of", "top", "front", "inside", "middle", "side", "edge", "over",
+     "right", "left", "my", "your"}
+)
+
+
 def _relation(words: Sequence[str], start: int) -> str | None:
-    """The relation word just before a mention ("into the bowl", "next to the plate")."""
-    for back in (1, 2):
-        if start - back < 0:
-            break
-        w = words[start - back]
-        if w in SOURCE_WORDS:
+    """The relation word before a mention ("into the bowl", "next to the plate", "on top of
+    the box"); ``"from"`` for a source ("from the bottle", "out of the cup")."""
+    i = start - 1
+    while i >= 0 and start - i <= 5 and words[i] in _RELATION_FILLERS:
+        if words[i] == "of" and i - 1 >= 0 and words[i - 1] in ("out", "off"):
             return "from"
-        if w in DESTINATION_WORDS:
-            if w == "to" and start - back - 1 >= 0 and words[start - back - 1] == "next":
-                return "next to"
-            return DESTINATION_WORDS[w]
-        if w not in ("the", "a", "an", "of"):
-            break
+        if words[i] == "over" and i - 1 >= 0 and words[i - 1] not in DESTINATION_WORDS:
+            return "on"  # "tip the cup over the bowl"
+        i -= 1
+    if i < 0:
+        return None
+    w = words[i]
+    if w in ("from", "off"):
+        return "from"
+    if w in DESTINATION_WORDS:
+        if w == "to" and i - 1 >= 0 and words[i - 1] == "next":
+            return "next to"
+        return DESTINATION_WORDS[w]
     return None
 
 
@@ -276,6 +297,13 @@ class SlotFiller:
         dests = [m for m in usable if m.is_destination]
         assignment: dict[str, Mention] = {}
         free = [s for s in slots if s not in out.params]
+        froms = [m for m in mentions if m.relation == "from"]
+        if len(slots) >= 2 and froms and slots[0] in free:
+            # "fill the cup from the bottle": the source is acted on, the other is the goal
+            assignment[slots[0]] = froms[0]
+            free.remove(slots[0])
+            if not dests and sources:
+                dests, sources = sources[:1], sources[1:]
         if len(slots) >= 2:
             last = slots[-1]
             if dests and last in free:
