@@ -248,6 +248,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_jobs(control)
 
+    from glance_say_bt.bench import language
+
+    language.add_arguments(
+        bench_sub.add_parser(
+            "language",
+            help="command understanding and speech recognition on the shipped test set",
+            description="Primitive accuracy (put vs pour called out), the ambiguity flag, "
+            "latency per utterance, and word error rate and real-time factor of the "
+            "recognisers on espeak-ng renderings.",
+        )
+    )
+
     from glance_say_bt.trees.cli_commands import add_primitives_subcommand, add_tree_subcommands
 
     add_primitives_subcommand(sub)

@@ -103,6 +103,7 @@ def load_sentence_model(path: str | Path | None = None) -> Any:
 
             transformers.utils.logging.disable_progress_bar()  # no bars in the CLI's output
             model = SentenceTransformer(key, device="cpu", local_files_only=True)
+            _one_thread()
         except ImportError as exc:
             raise ModelUnavailable(
                 "sentence-transformers is not installed: pip install -c constraints.txt -e ."
@@ -111,6 +112,16 @@ def load_sentence_model(path: str | Path | None = None) -> Any:
             raise ModelUnavailable(f"cannot load the sentence model in {where}: {exc}") from exc
         _models[key] = model
         return model
+
+
+def _one_thread() -> None:
+    """One sentence of MiniLM gains nothing from a second thread, and a torch thread pool
+    that shares its cores with the tick loop or a physics worker stalls for hundreds of
+    milliseconds; one intra-op thread keeps a parse at a few ms whatever else runs."""
+    import torch
+
+    if torch.get_num_threads() > 1:
+        torch.set_num_threads(1)
 
 
 def mask_objects(words: Sequence[str], mentions: Sequence[Mention]) -> str:
