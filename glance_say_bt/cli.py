@@ -121,6 +121,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="frames from the wrist camera, the user's ego camera, or both side by side",
     )
     demo.add_argument(
+        "--voice",
+        action="store_true",
+        help="speak the user's lines with espeak-ng and hear them through the offline "
+        "recogniser (pocketsphinx), so the whole audio path runs",
+    )
+    demo.add_argument(
         "--interactive",
         action="store_true",
         help="type the commands and answers yourself (the scenario's gaze is still scripted)",
@@ -265,9 +271,10 @@ def build_parser() -> argparse.ArgumentParser:
     add_primitives_subcommand(sub)
     add_tree_subcommands(sub, root_builder=_demo_root)
 
-    from glance_say_bt.dialogue.cli_commands import add_parse_subcommand
+    from glance_say_bt.dialogue.cli_commands import add_listen_subcommand, add_parse_subcommand
 
     add_parse_subcommand(sub)
+    add_listen_subcommand(sub)
 
     train = sub.add_parser("train", help="train the learned baselines (deterministic by seed)")
     train_sub = train.add_subparsers(dest="model", metavar="MODEL")
@@ -338,6 +345,7 @@ def _cmd_demo(args: argparse.Namespace, console: Console) -> int:
         frames=args.frames,
         frame_every=args.frame_every,
         camera=args.camera,
+        voice=args.voice,
     )
     return 0 if result.ok else 1
 

@@ -282,6 +282,18 @@ def _fmt_s(value: float | None) -> str:
     return "—" if value is None else f"{value:.1f} s"
 
 
+def _speech_record(sr: scenarios.ScenarioRun) -> list[dict[str, object]] | None:
+    """What the user said and what the recogniser heard (``--voice``), else ``None``."""
+    if sr.voiced is None:
+        return None
+    return [
+        {"t_s": line.t_s, "said": line.said, "heard": line.heard,
+         "words": [[w.text, w.start_s, w.end_s] for w in line.words],
+         "duration_s": line.duration_s, "decode_s": line.decode_s}
+        for line in sr.voiced.record
+    ]
+
+
 def run_demo(
     scenario: str = "pour",
     *,
@@ -295,8 +307,10 @@ def run_demo(
     frames: bool = True,
     frame_every: int = FRAME_EVERY_TICKS,
     camera: str = "both",
+    voice: bool = False,
 ) -> DemoResult:
     """Play ``scenario`` in ``world`` (``"sim"`` or ``"kinematic"``) and report on it.
+    ``voice``: the user's lines go through espeak-ng audio and the offline recogniser.
 
     ``pace(seconds)`` (e.g. ``time.sleep``) holds the display to ``speed`` × real time
     (simulated seconds per wall second; a slow machine simply runs slower). ``out_dir``
@@ -313,7 +327,8 @@ def run_demo(
     console = console or Console()
     wall0 = time.perf_counter()
     rendering = out_dir is not None and frames
-    sr = scenarios.start(scenario, world=world, seed=seed, log_path=log_path, cameras=rendering)
+    sr = scenarios.start(scenario, world=world, seed=seed, log_path=log_path, cameras=rendering,
+                         voice=voice)
     session = sr.session
     session.tree.visitors.append(py_trees.visitors.SnapshotVisitor())
     session.tree.snapshot_visitor = session.tree.visitors[-1]
@@ -417,6 +432,7 @@ def _write_report(
         "durations": _durations(sr),
         "said": [[t, text] for t, text in sr.dialogue.said],
         "heard": [[u.t_s, u.text] for u in sr.dialogue.heard],
+        "speech": _speech_record(sr),
         "triggers_fired": [[t, text] for t, text in sr.fired],
         "frames": result.frames,
         "render_s": recorder.render_s if recorder is not None else 0.0,
@@ -465,6 +481,10 @@ def _render_report(
         table.add("frames", f"none: {result.rendering}")
     n_said = len(sr.dialogue.said)
     table.add("robot said", f"{n_said} line" + ("" if n_said == 1 else "s"))
+    for line in _speech_record(sr) or ():
+        table.add(f"said at {line['t_s']:.1f} s (espeak-ng)",
+                  f"{line['said']!r} → heard {line['heard']!r} "
+                  f"(decoded in {line['decode_s'] * 1e3:.0f} ms)")
     if session.errors:
         table.add("tick errors", "; ".join(e for _, e in session.errors))
     for what, path in result.files.items():

@@ -291,6 +291,7 @@ class ScenarioRun:
     head: Any = None  # the sim's HeadModel (renders the ego camera from the user's eyes)
     trace: list[Sample] = field(default_factory=list)
     fired: list[tuple[float, str]] = field(default_factory=list)  # (t_s, text) of triggers
+    voiced: Any = None  # the VoicedDialogue the tree heard through (start(voice=True))
     command_s: float | None = None  # when the first scripted command was heard
     command_distance_m: float | None = None  # TCP to the target then
     outcome_s: float | None = None  # when the interaction first came to an outcome
@@ -390,6 +391,7 @@ def start(
     scene: SceneGraph | str | Path | None = None,
     dialogue: Callable[[FakeClock], Any] | None = None,
     cameras: bool = False,
+    voice: bool = False,
 ) -> ScenarioRun:
     """Build the world, the simulated user and the root tree for a scenario.
 
@@ -398,7 +400,10 @@ def start(
     instead of the scenario's ``sim_scene``; ``cameras`` adds the wrist and ego cameras, which
     leave the physics alone). ``dialogue`` builds the dialogue from the session's clock
     instead of the scenario's script (a person at the console, say); the scenario's gaze is
-    still played.
+    still played. ``voice``: every line the user says is rendered by espeak-ng and heard
+    through the offline recogniser (pocketsphinx with the registry's grammar), so the tree
+    hears what the recogniser made of it, with its word times; the robot's lines are spoken
+    too (and always shown as text).
     """
     from glance_say_bt.robot.kinematic import KinematicRobot
     from glance_say_bt.testing import EgoView, Look, ScriptedUser
@@ -432,21 +437,39 @@ def start(
         if dialogue is not None
         else ScriptedDialogue(clock, script=scenario.script, replies=scenario.replies)
     )
+    heard_by_tree = _voiced(talk, graph, clock) if voice else talk
     session = Session.create(
         ctx,
-        talk,
+        heard_by_tree,
         ego,
         user,
         rate_hz=rate_hz,
         log_path=log_path,
-        log_meta={"scenario": name, "seed": seed, "world": world},
+        log_meta={"scenario": name, "seed": seed, "world": world, "voice": voice},
     )
     run_ = ScenarioRun(
         scenario, session, user, talk, initial,
         world=world, seed=seed, twin=twin, ego=ego, head=head,
     )
+    run_.voiced = heard_by_tree if voice else None
     session.on_tick.append(run_.watch)
     return run_
+
+
+def _voiced(talk: Any, scene: SceneGraph, clock: FakeClock) -> Any:
+    """The user's lines through espeak-ng and pocketsphinx (the whole audio path)."""
+    import glance_say_bt.primitives  # noqa: F401  (the grammar comes from the registry)
+    from glance_say_bt.dialogue.grammar import scene_vocabulary
+    from glance_say_bt.dialogue.recognition import PocketSphinxRecognizer
+    from glance_say_bt.dialogue.speech import VoicedDialogue
+    from glance_say_bt.dialogue.voice import espeak_available
+    from glance_say_bt.registry import DEFAULT_REGISTRY
+
+    if not espeak_available():
+        raise ValueError("--voice needs espeak-ng to speak the user's lines: "
+                         "apt-get install espeak-ng")
+    recognizer = PocketSphinxRecognizer(DEFAULT_REGISTRY, vocabulary=scene_vocabulary(scene))
+    return VoicedDialogue(talk, recognizer)
 
 
 def run(
@@ -457,9 +480,10 @@ def run(
     log_path: Path | str | None = None,
     on_tick: Callable[[ScenarioRun], None] | None = None,
     cameras: bool = False,
+    voice: bool = False,
 ) -> tuple[ScenarioRun, bool, str]:
     """Play a scenario to its end (or its time limit) and judge it."""
-    sr = start(name, world=world, seed=seed, log_path=log_path, cameras=cameras)
+    sr = start(name, world=world, seed=seed, log_path=log_path, cameras=cameras, voice=voice)
     if on_tick is not None:
         sr.session.on_tick.append(lambda _s: on_tick(sr))
     max_ticks = int(sr.time_limit_s() * sr.session.rate_hz)

@@ -136,3 +136,77 @@ def add_parse_subcommand(sub: Any) -> argparse.ArgumentParser:
     p.set_defaults(handler=cmd_parse)
     return p
 
+
+
+def cmd_listen(args: argparse.Namespace, console: Console) -> int:
+    """Recognise a WAV file, print the words with their times, then parse what was heard."""
+    from glance_say_bt.dialogue.audio import read_wav
+    from glance_say_bt.dialogue.grammar import scene_vocabulary
+    from glance_say_bt.dialogue.io import Utterance
+    from glance_say_bt.dialogue.recognition import make_recognizer
+
+    audio = read_wav(args.file)  # AudioError (a ValueError) names the file and the problem
+    scene = load_scene_graph(args.scene)
+    intent = _intent(scene, args.look)
+    kwargs: dict[str, Any] = {}
+    if args.recognizer == "pocketsphinx":
+        import glance_say_bt.primitives  # noqa: F401  (the grammar comes from the registry)
+        from glance_say_bt.registry import DEFAULT_REGISTRY
+
+        kwargs = {"registry": DEFAULT_REGISTRY, "vocabulary": scene_vocabulary(scene)}
+    recognizer = make_recognizer(args.recognizer, **kwargs)
+    transcript = recognizer.transcribe(audio)
+    record: dict[str, Any] = {
+        "file": str(args.file),
+        "recognizer": transcript.recognizer,
+        "duration_s": round(transcript.duration_s, 3),
+        "decode_s": round(transcript.decode_s, 4),
+        "real_time_factor": round(transcript.real_time_factor, 4),
+        "text": transcript.text,
+        "words": [[w.text, round(w.start_s, 3), round(w.end_s, 3)] for w in transcript.words],
+    }
+    if transcript.empty:
+        record["message"] = transcript.message or "no words recognised"
+        record["parse"] = None
+    else:
+        heard = Utterance(transcript.text, 0.0, transcript.words)
+        record["parse"] = parse_utterance(build_matcher(args.matcher), heard, scene,
+                                          intent).to_json()
+    if args.json:
+        sys.stdout.write(json.dumps(record) + "\n")
+        return 0
+    console.print(
+        f"{record['file']}: {record['duration_s']:.2f} s of audio, {record['recognizer']} "
+        f"decoded it in {record['decode_s'] * 1e3:.0f} ms (real-time factor "
+        f"{record['real_time_factor']:.3f})", markup=False, highlight=False,
+    )
+    if transcript.empty:
+        console.print(f"heard nothing: {record['message']}", markup=False, highlight=False)
+        return 0
+    console.print(f"transcript: {transcript.text}", markup=False, highlight=False)
+    for text, start, end in record["words"]:
+        console.print(f"  {start:6.2f}-{end:6.2f} s  {text}", markup=False, highlight=False)
+    console.print(json.dumps(record["parse"], indent=2), markup=False, highlight=False)
+    return 0
+
+
+def add_listen_subcommand(sub: Any) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "listen",
+        help="recognise a WAV file offline and parse the command in it",
+        description="Decodes FILE (any WAV: stereo is mixed down and other rates resampled to "
+        "16 kHz) with pocketsphinx and the command grammar generated from the registry and "
+        "the scene's words (or Whisper, with the [whisper] extra), prints the words with "
+        "their times and the parsed command.",
+    )
+    p.add_argument("file", metavar="FILE.wav", type=Path, help="the recording")
+    p.add_argument(
+        "--recognizer",
+        choices=("pocketsphinx", "whisper"),
+        default="pocketsphinx",
+        help="pocketsphinx (default; grammar from the registry) or whisper (open vocabulary)",
+    )
+    p.add_argument("--json", action="store_true", help="one JSON object instead of text")
+    _add_language_options(p)
+    p.set_defaults(handler=cmd_listen)
+    return p
