@@ -23,8 +23,8 @@ from glance_say_bt.bench.language import (
     Record,
     align_words,
     score,
-    word_error_rate,
 )
+from glance_say_bt.dialogue.wer import word_error_rate
 
 DATA = Path(__file__).parent / "data" / "language_commands.jsonl"
 SCENE = Path(__file__).parent / "data" / "language_scene.json"

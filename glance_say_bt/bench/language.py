@@ -70,6 +70,7 @@ import numpy as np
 from rich.console import Console
 
 from glance_say_bt.bench.report import ResultTable, machine_info, save_figure, write_json
+from glance_say_bt.dialogue.wer import align_words, wer_words
 
 if TYPE_CHECKING:
     from glance_say_bt.dialogue.history import IntentHistory, IntentSnapshot
@@ -601,42 +602,9 @@ def evaluate_text(records: Sequence[Record], scene: SceneGraph, parse: ParseFn,
 
 
 # --------------------------------------------------------------------------- word errors
-def align_words(ref: Sequence[str], hyp: Sequence[str]) -> tuple[int, dict[int, int]]:
-    """Levenshtein distance over words, and which hypothesis word each reference word was
-    aligned to (matched or substituted; deleted ones are absent)."""
-    n, m = len(ref), len(hyp)
-    d = np.zeros((n + 1, m + 1), dtype=int)
-    d[:, 0] = np.arange(n + 1)
-    d[0, :] = np.arange(m + 1)
-    for i in range(1, n + 1):
-        for j in range(1, m + 1):
-            d[i, j] = min(d[i - 1, j] + 1, d[i, j - 1] + 1,
-                          d[i - 1, j - 1] + (ref[i - 1] != hyp[j - 1]))
-    pairs: dict[int, int] = {}
-    i, j = n, m
-    while i > 0 and j > 0:
-        if d[i, j] == d[i - 1, j - 1] + (ref[i - 1] != hyp[j - 1]):
-            pairs[i - 1] = j - 1
-            i, j = i - 1, j - 1
-        elif d[i, j] == d[i - 1, j] + 1:
-            i -= 1
-        else:
-            j -= 1
-    return int(d[n, m]), pairs
-
-
 def normalise(text: str) -> list[str]:
-    """Words compared for the error rate: lower case, no punctuation or apostrophes."""
-    return [w for w in (norm_word(x) for x in words_of(text)) if w]
-
-
-def word_error_rate(reference: str | Sequence[str], hypothesis: str | Sequence[str]) -> float:
-    """(substitutions + deletions + insertions) / reference words, on normalised words."""
-    ref = normalise(reference) if isinstance(reference, str) else list(reference)
-    hyp = normalise(hypothesis) if isinstance(hypothesis, str) else list(hypothesis)
-    if not ref:
-        raise ValueError("word error rate: the reference has no words")
-    return align_words(ref, hyp)[0] / len(ref)
+    """Words compared for the error rate (see :func:`glance_say_bt.dialogue.wer.wer_words`)."""
+    return wer_words(text)
 
 
 # --------------------------------------------------------------------------- speech part
@@ -660,7 +628,11 @@ def _make_recognizer(name: str, scene: SceneGraph, registry: PrimitiveRegistry) 
         return recognition.PocketSphinxRecognizer(registry,
                                                   vocabulary=scene_vocabulary(scene))
     if name == "whisper":
-        return recognition.WhisperRecognizer()
+        from glance_say_bt.dialogue.grammar import scene_vocabulary
+
+        # primed with the command words, as the tree would use it
+        return recognition.WhisperRecognizer(registry=registry,
+                                             vocabulary=scene_vocabulary(scene))
     raise ValueError(f"unknown recogniser {name!r}; known: {list(RECOGNIZERS)}")
 
 
@@ -692,13 +664,17 @@ def speech_case(record: Record, transcript: Any, t0_s: float = T0_S,
 
 
 def _render_all(cases: Sequence[tuple[Record, Voice]], tmp: Path) -> list[Any]:
-    """Each case rendered by espeak-ng, written to ``tmp`` and read back (the WAV path)."""
+    """Each case rendered by espeak-ng with a room's noise floor 45 dB below the peak
+    (:func:`~glance_say_bt.dialogue.voice.as_heard`, seeded; a real microphone is never
+    digitally silent), written to ``tmp`` and read back (the WAV path). Every recogniser
+    hears the same audio."""
     from glance_say_bt.dialogue.audio import read_wav, write_wav
-    from glance_say_bt.dialogue.voice import synthesize
+    from glance_say_bt.dialogue.voice import as_heard, synthesize
 
     out = []
     for k, (rec, voice) in enumerate(cases):
-        audio = synthesize(rec.text, voice=voice.name, speed_wpm=voice.speed_wpm)
+        audio = as_heard(synthesize(rec.text, voice=voice.name, speed_wpm=voice.speed_wpm),
+                         seed=k)
         out.append(read_wav(write_wav(tmp / f"{k:04d}_{rec.id}.wav", audio)))
     return out
 
