@@ -254,6 +254,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_jobs(control)
 
+    topo = bench_sub.add_parser(
+        "topology",
+        help="on/in relations read from (noisy) boxes vs the simulator's relations",
+        description="Builds the packaged scenes in MuJoCo, perturbs every object's box and "
+        "reads on/in from geometry alone; prints the accuracy against the physics.",
+    )
+    _add_bench_common(topo, "CI-sized run: 3 scenes x 2 seeds")
+
     from glance_say_bt.bench import language
 
     language.add_arguments(
@@ -498,6 +506,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 return _cmd_bench_primitives(args, console)
             if args.bench == "control":
                 return _cmd_bench_control(args, console)
+            if args.bench == "topology":
+                from glance_say_bt.bench import topology  # imported here: it loads MuJoCo
+
+                topology.run(quick=args.quick, out_dir=args.out, console=console)
+                return 0
             parser.parse_args(["bench", "--help"])
         if args.command == "train":
             if args.model == "lstm":
