@@ -74,3 +74,41 @@ def test_fixation_range_is_the_distance_to_the_object_under_the_gaze() -> None:
     assert fixation_range_m((700, 700), ellipses, centres) is None
     assert fixation_range_m(None, ellipses, centres) is None
     assert math.isclose(fixation_range_m((400, 100), ellipses, centres), 0.5)
+
+
+def _turning_head(t_s: float):
+    """A head at the table's edge, still for 1 s, then turning left at 60 deg/s for 1 s."""
+    yaw = math.radians(-20.0 + 60.0 * min(max(t_s - 1.0, 0.0), 1.0))
+    target = (0.0 + 0.6 * math.cos(yaw), 0.6 * math.sin(yaw), 0.0)
+    return look_at((0.0, 0.0, 0.45), target)
+
+
+@pytest.mark.parametrize("outline_px", [(60.0, 45.0), (120.0, 90.0)])
+def test_intent_survives_a_fast_head_turn_only_with_reprojection(outline_px) -> None:
+    """The eyes rest on one spot of the cup, 3 cm off its centre, while the head turns at
+    60 deg/s (1 s). Uncorrected, each 10 Hz step looks like the gaze sliding across the
+    cup and away from its centre, and the intent is lost during the turn; with the previous
+    sample reprojected the gaze is seen to stay put, and the intent holds throughout."""
+    from glance_say_bt.intent import StickyGlance
+
+    cup_m = np.array([0.5, 0.0, 0.05])
+    spot_m = cup_m + np.array([0.0, -0.03, 0.0])
+    lowest = {}
+    for reprojecting in (False, True):
+        est = StickyGlance()
+        rep = GazeReprojector(CAM)
+        lowest[reprojecting] = 1.0
+        for k in range(25):  # 2.5 s at 10 Hz: a glance, 1 s still, the turn, still again
+            t = k * 0.1
+            pose = _turning_head(t)
+            centre_px, _ = _view(pose, cup_m)
+            gaze, range_m = _view(pose, spot_m) if k >= 3 else ((50.0, 50.0), 0.6)
+            prev = rep.step(gaze, pose, t, range_m)
+            conf = est.update(gaze, {"cup": Ellipse(*centre_px, *outline_px, 0.0)},
+                              prev_gaze=prev if reprojecting else None)["cup"]
+            if k == 9:
+                assert conf > 0.9, "the glance did not build intent before the turn"
+            if k > 9:
+                lowest[reprojecting] = min(lowest[reprojecting], conf)
+    assert lowest[True] > 0.9, lowest
+    assert lowest[False] < 0.5, lowest
