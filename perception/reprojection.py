@@ -19,6 +19,7 @@ import numpy as np
 from glance_say_bt.intent.geometry import Ellipse, Point
 from glance_say_bt.sim.gaze import EgoCamera
 from glance_say_bt.spatial import Pose
+from glance_say_bt.topology.scene_graph import SceneGraph
 
 DEFAULT_DEPTH_M = 0.6  # arm's length to the table, when nothing says how far the eyes look
 
@@ -100,8 +101,14 @@ class GazeReprojector:
         return prev
 
 
+def object_ranges_m(scene: SceneGraph, world_T_cam: Pose) -> dict[str, float]:
+    """Each object's distance from the eye (its box centre), for :func:`fixation_range_m`."""
+    eye = np.asarray(world_T_cam.pos_m)
+    return {o.id: float(np.linalg.norm(np.asarray(o.pose.pos_m) - eye)) for o in scene.objects()}
+
+
 def fixation_range_m(
-    gaze: Point | None, ellipses: Mapping[str, Ellipse], centres_cam_m: Mapping[str, np.ndarray]
+    gaze: Point | None, ellipses: Mapping[str, Ellipse], ranges_m: Mapping[str, float]
 ) -> float | None:
     """How far the eyes look: the distance to the object whose outline holds the gaze (the
     nearest of them), ``None`` when the gaze is on no object."""
@@ -109,7 +116,7 @@ def fixation_range_m(
         return None
     best: float | None = None
     for key, ell in ellipses.items():
-        if key in centres_cam_m and ell.contains(gaze):
-            r = float(np.linalg.norm(centres_cam_m[key]))
+        if key in ranges_m and ell.contains(gaze):
+            r = float(ranges_m[key])
             best = r if best is None else min(best, r)
     return best

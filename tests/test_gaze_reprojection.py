@@ -69,7 +69,7 @@ def test_odometry_drift_shifts_the_reprojection_by_the_drifted_angle() -> None:
 
 def test_fixation_range_is_the_distance_to_the_object_under_the_gaze() -> None:
     ellipses = {"cup": Ellipse(100, 100, 30, 20, 0.0), "bowl": Ellipse(400, 100, 50, 40, 0.0)}
-    centres = {"cup": np.array([0.0, 0.0, 0.5]), "bowl": np.array([0.3, 0.0, 0.4])}
+    centres = {"cup": 0.5, "bowl": 0.5}
     assert fixation_range_m((105, 98), ellipses, centres) == pytest.approx(0.5)
     assert fixation_range_m((700, 700), ellipses, centres) is None
     assert fixation_range_m(None, ellipses, centres) is None

@@ -11,6 +11,8 @@ from __future__ import annotations
 EGO_OBJECTS = "/perception/ego_objects"  # dict[str, Ellipse]: objects in the user's view
 GAZE = "/perception/gaze"  # tuple[float, float] | None: the latest gaze sample, px
 GAZE_FRESH = "/perception/gaze_fresh"  # bool: GAZE was sampled on this tick
+HEAD_POSE = "/perception/head_pose"  # Pose | None: world_T_camera of the last ego frame
+OBJECT_RANGES = "/perception/object_ranges_m"  # dict[str, float]: eye-to-object distances
 CONFIDENCE = "/intent/confidence"  # dict[str, float]: sticky-glance confidence per object
 INTENTS = "/intent/intents"  # set[str]: objects with confidence >= c_min
 RANKED = "/intent/ranked"  # tuple[str, ...]: intents by confidence, then recent ones
@@ -27,6 +29,8 @@ OUTCOME = "/task/outcome"  # str: how the last interaction ended (done, declined
 ALL_KEYS = (
     EGO_OBJECTS,
     GAZE,
+    HEAD_POSE,
+    OBJECT_RANGES,
     CONFIDENCE,
     INTENTS,
     RANKED,

@@ -31,8 +31,10 @@ from glance_say_bt.control.shared import SharedControlConfig, resolve_shared_con
 from glance_say_bt.dialogue.io import DialogueIO
 from glance_say_bt.dialogue.matcher import CommandMatcher, KeywordCommandMatcher
 from glance_say_bt.intent.base import IntentEstimator
+from glance_say_bt.perception.reprojection import GazeReprojector
 from glance_say_bt.registry import DEFAULT_REGISTRY, PrimitiveContext, PrimitiveRegistry
 from glance_say_bt.runlog import RecordingDialogue, RecordingRobot, RunLog
+from glance_say_bt.sim.gaze import EgoCamera
 from glance_say_bt.sources import EgoObjectSource, GazeSource
 from glance_say_bt.trees import keys
 from glance_say_bt.trees.dialogue import confirmation_subtree
@@ -63,6 +65,11 @@ class World:
     gaze: GazeSource
 
 
+def _reprojector(ego: EgoObjectSource) -> GazeReprojector:
+    camera = getattr(ego, "camera", None)
+    return GazeReprojector(camera if isinstance(camera, EgoCamera) else None)
+
+
 def make_matcher(
     matcher: CommandMatcher | str | None, registry: PrimitiveRegistry
 ) -> CommandMatcher:
@@ -87,6 +94,7 @@ def build_root(
     confirm_timeout_s: float = 20.0,
     sensor_rate_hz: float | None = GAZE_RATE_HZ,
     shared_control: SharedControlConfig | str | bool | None = DEFAULT_SHARED_CONTROL,
+    reproject_gaze: bool = True,
 ) -> py_trees.behaviour.Behaviour:
     """The root behaviour; wrap it in :class:`Session` (or a BehaviourTree) to tick it.
 
@@ -96,7 +104,9 @@ def build_root(
     ``"discrete"``, ``"off"``), ``True`` (the paper's continuous mode) or ``False``/``None``
     (off); default :data:`DEFAULT_SHARED_CONTROL`. ``matcher``: a :class:`CommandMatcher`,
     ``"embedding"`` (the paper's sentence-embedding matcher; the default) or ``"keyword"``
-    (verbs only, no model to load).
+    (verbs only, no model to load). ``reproject_gaze``: when the ego source reports its
+    head pose (the simulated head; the glasses' odometry), carry the previous gaze sample
+    into each new frame before sticky-glance compares the two.
     """
     config = resolve_shared_control(shared_control)
     if registry is None:
@@ -110,7 +120,8 @@ def build_root(
         [
             PerceiveEgoView(ctx.scene, world.ego, ctx.clock, frame_rate_hz=sensor_rate_hz),
             SampleGaze(world.gaze, ctx.clock, rate_hz=sensor_rate_hz),
-            TrackIntent(ctx.clock, estimator),
+            TrackIntent(ctx.clock, estimator, reprojector=_reprojector(world.ego)
+                        if reproject_gaze else None),
             Listen(world.dialogue),
         ]
     )

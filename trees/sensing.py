@@ -11,6 +11,7 @@ import logging
 import math
 from typing import Any
 
+import numpy as np
 import py_trees
 from py_trees.common import Access, Status
 
@@ -21,6 +22,11 @@ from glance_say_bt.dialogue.matcher import is_stop
 from glance_say_bt.intent import StickyGlance
 from glance_say_bt.intent.base import IntentEstimator
 from glance_say_bt.intent.geometry import as_gaze_point
+from glance_say_bt.perception.reprojection import (
+    GazeReprojector,
+    fixation_range_m,
+    object_ranges_m,
+)
 from glance_say_bt.sources import EgoObjectSource, GazeSource
 from glance_say_bt.topology.scene_graph import SceneGraph
 from glance_say_bt.trees import keys
@@ -72,6 +78,8 @@ class PerceiveEgoView(py_trees.behaviour.Behaviour):
         self.rate = SensorRate(frame_rate_hz)
         self.bb = self.attach_blackboard_client(name)
         self.bb.register_key(keys.EGO_OBJECTS, access=Access.WRITE)
+        self.bb.register_key(keys.HEAD_POSE, access=Access.WRITE)
+        self.bb.register_key(keys.OBJECT_RANGES, access=Access.WRITE)
         self.failures = 0
         self._cached: tuple[int, dict] | None = None
 
@@ -92,6 +100,11 @@ class PerceiveEgoView(py_trees.behaviour.Behaviour):
             self.feedback_message = f"ego perception failed ({type(exc).__name__}: {exc})"
             log.warning(self.feedback_message)
         self.bb.set(keys.EGO_OBJECTS, objects)
+        # a moving head (the glasses' odometry, the sim's head model) lets the tracker carry
+        # the previous gaze sample into this frame
+        pose = getattr(self.source, "last_pose", None)
+        self.bb.set(keys.HEAD_POSE, pose)
+        self.bb.set(keys.OBJECT_RANGES, object_ranges_m(self.scene, pose) if pose else {})
         return Status.SUCCESS
 
 
@@ -151,16 +164,19 @@ class TrackIntent(py_trees.behaviour.Behaviour):
         recent_s: float = 5.0,
         name: str = "TrackIntent",
         history_s: float = 10.0,
+        reprojector: GazeReprojector | None = None,
     ):
         super().__init__(name)
         self.clock = clock
+        self.reprojector = reprojector  # None: g(t-1) is the last sample as it was
         self.history = IntentHistory(history_s)
         self.estimator: IntentEstimator = estimator or StickyGlance()
         self.recent_s = recent_s
         self.recent_score: dict[str, float] = {}  # confidence-seconds, decaying
         self._last_update_s: float | None = None
         self.bb = self.attach_blackboard_client(name)
-        for key in (keys.EGO_OBJECTS, keys.GAZE, keys.GAZE_FRESH):
+        for key in (keys.EGO_OBJECTS, keys.GAZE, keys.GAZE_FRESH, keys.HEAD_POSE,
+                    keys.OBJECT_RANGES):
             self.bb.register_key(key, access=Access.READ)
         self.bb.register_key(keys.RESET_INTENT, access=Access.WRITE)
         for key in (keys.CONFIDENCE, keys.INTENTS, keys.RANKED, keys.TARGET, keys.HISTORY):
@@ -178,12 +194,14 @@ class TrackIntent(py_trees.behaviour.Behaviour):
             self.estimator.reset()
             self.recent_score.clear()
             self.history.clear()
+            if self.reprojector is not None:
+                self.reprojector.reset()
             self.bb.set(keys.RESET_INTENT, False)
         if not read(self.bb, keys.GAZE_FRESH, True) and not reset and self.bb.exists(keys.TARGET):
             return Status.SUCCESS  # no new gaze sample: intent stands as it was
         objects = read(self.bb, keys.EGO_OBJECTS, {})
         gaze = read(self.bb, keys.GAZE)
-        conf = self.estimator.update(gaze, objects)
+        conf = self.estimator.update(gaze, objects, prev_gaze=self._reprojected(gaze, objects))
         intents = self.estimator.intents
         dt_s = 0.0 if self._last_update_s is None else now - self._last_update_s
         self._last_update_s = now
@@ -205,6 +223,20 @@ class TrackIntent(py_trees.behaviour.Behaviour):
         self.history.record(now, conf, ranked)
         self.feedback_message = f"target {target}" if target is not None else "no intent"
         return Status.SUCCESS
+
+
+    def _reprojected(self, gaze: Any, objects: dict) -> Any:
+        """g(t-1) carried into this frame, when the head pose is known."""
+        pose = read(self.bb, keys.HEAD_POSE)
+        if self.reprojector is None or pose is None:
+            return None
+        ranges = read(self.bb, keys.OBJECT_RANGES, {})
+        try:
+            return self.reprojector.step(gaze, pose, self.clock.now_s(),
+                                         fixation_range_m(gaze, objects, ranges))
+        except (ValueError, TypeError, np.linalg.LinAlgError) as exc:
+            self.feedback_message = f"gaze reprojection skipped ({exc})"
+            return None
 
 
 class Listen(py_trees.behaviour.Behaviour):
