@@ -35,7 +35,7 @@ RootBuilder = Callable[[], "py_trees.behaviour.Behaviour"]
 PaletteFactory = Callable[[], NodePalette]
 
 
-def _print(console: Console, text: str, style: str | None = None) -> None:
+def print_verbatim(console: Console, text: str, style: str | None = None) -> None:
     """Print text verbatim: diagnostics hold brackets that rich would read as markup."""
     console.print(text, style=style, markup=False, highlight=False)
 
@@ -50,7 +50,7 @@ def _format_param(param: Any) -> str:
 def cmd_primitives(registry: PrimitiveRegistry, console: Console) -> int:
     """Print the primitives with their ports (type, default), pre/postconditions and phrases."""
     if len(registry) == 0:
-        _print(console, "no primitives registered")
+        print_verbatim(console, "no primitives registered")
         return 0
     table = Table(title=f"{len(registry)} primitives", show_lines=True)
     for column in ("primitive", "ports", "pre", "post", "phrases"):
@@ -78,15 +78,17 @@ def cmd_tree_validate(
     try:
         diagnostics = validate_tree(path, palette=palette)
     except OSError as exc:
-        _print(console, f"{path}: cannot read: {exc}", style="bold red")
+        print_verbatim(console, f"{path}: cannot read: {exc}", style="bold red")
         return 1
     for d in diagnostics:
-        _print(console, d.format(str(path)), style="red" if d.severity == "error" else "yellow")
+        style = "red" if d.severity == "error" else "yellow"
+        print_verbatim(console, d.format(str(path)), style=style)
     errors = sum(d.severity == "error" for d in diagnostics)
     if errors:
-        _print(console, f"{path}: {errors} error{'s' if errors != 1 else ''}", style="bold red")
+        plural = "s" if errors != 1 else ""
+        print_verbatim(console, f"{path}: {errors} error{plural}", style="bold red")
         return 1
-    _print(console, f"{path}: valid", style="bold green")
+    print_verbatim(console, f"{path}: valid", style="bold green")
     return 0
 
 
@@ -107,22 +109,22 @@ def cmd_tree_render(
             root = load_tree(path_or_none, palette=palette, ctx=ctx)
         except TreeLoadError as exc:
             for d in exc.diagnostics:
-                _print(console, d.format(exc.source), style="red")
+                print_verbatim(console, d.format(exc.source), style="red")
             return 1
         except OSError as exc:
-            _print(console, f"{path_or_none}: cannot read: {exc}", style="bold red")
+            print_verbatim(console, f"{path_or_none}: cannot read: {exc}", style="bold red")
             return 1
     elif root_builder is not None:
         root = root_builder()
     else:
-        _print(console, "no built-in root tree is available to render", style="bold red")
+        print_verbatim(console, "no built-in root tree is available to render", style="bold red")
         return 1
     try:
         written = render_tree(root, out_path)
     except (ValueError, RuntimeError, OSError) as exc:
-        _print(console, f"error: {exc}", style="bold red")
+        print_verbatim(console, f"error: {exc}", style="bold red")
         return 1
-    _print(console, f"wrote {written}")
+    print_verbatim(console, f"wrote {written}")
     return 0
 
 
@@ -160,7 +162,7 @@ def _handle_render(
 ) -> int:
     if args.root:
         if root_builder is None:
-            _print(console, "--root: no built-in root tree is wired in", style="bold red")
+            print_verbatim(console, "--root: no built-in root tree is wired in", style="bold red")
             return 1
         return cmd_tree_render(None, root_builder, args.out, console)
     return cmd_tree_render(args.file, None, args.out, console, palette=palette_factory())

@@ -602,11 +602,6 @@ def evaluate_text(records: Sequence[Record], scene: SceneGraph, parse: ParseFn,
 
 
 # --------------------------------------------------------------------------- word errors
-def normalise(text: str) -> list[str]:
-    """Words compared for the error rate (see :func:`glance_say_bt.dialogue.wer.wer_words`)."""
-    return wer_words(text)
-
-
 # --------------------------------------------------------------------------- speech part
 @dataclass
 class RecognizerRun:
@@ -644,14 +639,14 @@ def speech_case(record: Record, transcript: Any, t0_s: float = T0_S,
     from glance_say_bt.dialogue.io import Utterance, Word
 
     heard = [Word(w.text, t0_s + w.start_s, t0_s + w.end_s) for w in transcript.words
-             if normalise(w.text)]
+             if wer_words(w.text)]
     hyp_tokens: list[str] = []
     hyp_start: list[float] = []
     for w in heard:
-        for tok in normalise(w.text):
+        for tok in wer_words(w.text):
             hyp_tokens.append(tok)
             hyp_start.append(w.start_s)
-    ref = normalise(record.text)
+    ref = wer_words(record.text)
     _, pairs = align_words(ref, hyp_tokens)
     duration = float(transcript.duration_s)
     starts = [hyp_start[pairs[i]] if i in pairs else t0_s + duration * i / max(len(ref), 1)
@@ -734,15 +729,15 @@ def _decode_all(name: str, cases: Sequence[tuple[Record, Voice]], audios: Sequen
         except Exception as exc:  # a failed decode is a scored miss with its reason
             run.samples.append({"id": record.id, "voice": voice.label, "ref": record.text,
                                 "hyp": "", "error": f"{type(exc).__name__}: {exc}",
-                                "wer": 1.0, "errors": len(normalise(record.text)),
-                                "ref_words": len(normalise(record.text)),
+                                "wer": 1.0, "errors": len(wer_words(record.text)),
+                                "ref_words": len(wer_words(record.text)),
                                 "duration_s": float(audio.duration_s), "decode_s": math.nan,
                                 "prediction": None})
             continue
         utterance, intent = speech_case(record, transcript)
         pred = prediction_of(record.id, parse(utterance, scene, intent), heard=transcript.text)
-        ref = normalise(record.text)
-        errors, _ = align_words(ref, normalise(transcript.text))
+        ref = wer_words(record.text)
+        errors, _ = align_words(ref, wer_words(transcript.text))
         run.samples.append({
             "id": record.id, "voice": voice.label, "ref": record.text, "hyp": transcript.text,
             "wer": errors / len(ref), "errors": errors, "ref_words": len(ref),

@@ -18,6 +18,7 @@ from glance_say_bt.dialogue.history import IntentSnapshot
 from glance_say_bt.dialogue.matcher import CommandMatcher, KeywordCommandMatcher
 from glance_say_bt.dialogue.parse import ParseResult, parse_utterance
 from glance_say_bt.topology.scene_graph import SceneGraph
+from glance_say_bt.trees.cli_commands import print_verbatim
 
 DEFAULT_SCENE = "demo"
 
@@ -119,7 +120,7 @@ def _print_result(result: ParseResult, console: Console, *, as_json: bool) -> No
     if as_json:
         sys.stdout.write(json.dumps(record) + "\n")
         return
-    console.print(json.dumps(record, indent=2), markup=False, highlight=False)
+    print_verbatim(console, json.dumps(record, indent=2))
 
 
 def add_parse_subcommand(sub: Any) -> argparse.ArgumentParser:
@@ -175,18 +176,19 @@ def cmd_listen(args: argparse.Namespace, console: Console) -> int:
     if args.json:
         sys.stdout.write(json.dumps(record) + "\n")
         return 0
-    console.print(
+    print_verbatim(
+        console,
         f"{record['file']}: {record['duration_s']:.2f} s of audio, {record['recognizer']} "
         f"decoded it in {record['decode_s'] * 1e3:.0f} ms (real-time factor "
-        f"{record['real_time_factor']:.3f})", markup=False, highlight=False,
+        f"{record['real_time_factor']:.3f})",
     )
     if transcript.empty:
-        console.print(f"heard nothing: {record['message']}", markup=False, highlight=False)
+        print_verbatim(console, f"heard nothing: {record['message']}")
         return 0
-    console.print(f"transcript: {transcript.text}", markup=False, highlight=False)
+    print_verbatim(console, f"transcript: {transcript.text}")
     for text, start, end in record["words"]:
-        console.print(f"  {start:6.2f}-{end:6.2f} s  {text}", markup=False, highlight=False)
-    console.print(json.dumps(record["parse"], indent=2), markup=False, highlight=False)
+        print_verbatim(console, f"  {start:6.2f}-{end:6.2f} s  {text}")
+    print_verbatim(console, json.dumps(record["parse"], indent=2))
     return 0
 
 

@@ -196,6 +196,7 @@ class MatcherBase:
         self.registry = registry
         self.synonyms = dict(SYNONYMS if synonyms is None else synonyms)
         self.verb_primitives = self._verb_table()
+        self._verb_words = frozenset(self.verb_primitives)
 
     def _verb_table(self) -> dict[str, frozenset[str]]:
         """Verb -> the primitives it can start: names, :data:`SYNONYMS` and the first word of
@@ -230,7 +231,7 @@ class MatcherBase:
 
     def verbs(self) -> frozenset[str]:
         """Words that are verbs of some primitive (never read as unknown objects)."""
-        return frozenset(self.verb_primitives)
+        return self._verb_words
 
     # -- matching -------------------------------------------------------------------------
     def match(

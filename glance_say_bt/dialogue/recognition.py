@@ -79,10 +79,15 @@ class Recognizer(Protocol):
     def transcribe(self, audio: Audio) -> Transcript: ...
 
 
-def _prepare(audio: Audio) -> Audio:
+def _prepare(audio: Audio, recognizer: str) -> tuple[Audio, Transcript | None]:
+    """The audio at 16 kHz, and the empty transcript to return when there is nothing to
+    decode (both recognisers start the same way)."""
     if not isinstance(audio, Audio):
         raise TypeError(f"transcribe() needs an Audio, got {type(audio).__name__}")
-    return audio if audio.rate_hz == TARGET_RATE_HZ else audio.to_16k_mono()
+    audio = audio if audio.rate_hz == TARGET_RATE_HZ else audio.to_16k_mono()
+    why = _silent(audio)
+    empty = Transcript("", (), audio.duration_s, 0.0, recognizer, why) if why else None
+    return audio, empty
 
 
 def _silent(audio: Audio) -> str | None:
@@ -236,10 +241,9 @@ class PocketSphinxRecognizer:
         self._search, self._generation, self.grammar = name, self._generation + 1, grammar
 
     def transcribe(self, audio: Audio) -> Transcript:
-        audio = _prepare(audio)
-        why = _silent(audio)
-        if why is not None:
-            return Transcript("", (), audio.duration_s, 0.0, self.name, why)
+        audio, nothing = _prepare(audio, self.name)
+        if nothing is not None:
+            return nothing
         t0 = self._timer()
         if self.peak_level is not None:
             peak = float(np.max(np.abs(audio.samples)))
@@ -348,10 +352,9 @@ class WhisperRecognizer:
                                    cpu_threads=cpu_threads, local_files_only=True)
 
     def transcribe(self, audio: Audio) -> Transcript:
-        audio = _prepare(audio)
-        why = _silent(audio)
-        if why is not None:
-            return Transcript("", (), audio.duration_s, 0.0, self.name, why)
+        audio, nothing = _prepare(audio, self.name)
+        if nothing is not None:
+            return nothing
         t0 = self._timer()
         segments, _info = self._model.transcribe(
             audio.samples, language="en", word_timestamps=True, beam_size=self._beam_size,
