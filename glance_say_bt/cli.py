@@ -298,6 +298,24 @@ def build_parser() -> argparse.ArgumentParser:
     align_p.add_argument("--trials", type=int, default=None, metavar="N",
                          help="trials per cell (default 100; 3 with --quick)")
     _add_jobs(align_p)
+    tasks_p = bench_sub.add_parser(
+        "tasks",
+        help="task completeness, modality and shared-control tables: every interaction "
+        "method on the S3/S4/S4-grid task suites with simulated users",
+        description="Plays the packaged task suites (S3 sequences, S4 occlusion/overlap, "
+        "S4-grid look-alike blocks) in the MuJoCo twin with each interaction front-end (ours, "
+        "FAM-HRI, MR-GUI, GlanceGaze, FreeView, and the w/o gaze / w/o speech ablations) and "
+        "the stated simulated user, judged from the physics; prints success, command and task "
+        "duration (mean ± std over seeds) beside the paper's figures, the modality table on "
+        "S4-grid and the shared-control ablation; writes DIR/tasks.json and DIR/tasks.png "
+        "(`glance-say report DIR` makes an HTML page of them).",
+    )
+    _add_bench_common(tasks_p, "CI-sized run: one task per suite, one seed, every method")
+    tasks_p.add_argument("--seeds", type=int, default=None, metavar="N",
+                         help="layout seeds (default 2; 1 with --quick)")
+    tasks_p.add_argument("--methods", default=None, metavar="A,B",
+                         help="comma-separated front-ends (default: all)")
+    _add_jobs(tasks_p)
 
     from glance_say_bt.bench import language
 
@@ -593,6 +611,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
                 align.main(quick=args.quick, out_dir=args.out, console=console,
                            trials=args.trials, jobs=args.jobs)
+                return 0
+            if args.bench == "tasks":
+                from glance_say_bt.bench import tasks  # imported here: it loads MuJoCo
+
+                methods = [m.strip() for m in args.methods.split(",")] if args.methods else None
+                tasks.run(quick=args.quick, out_dir=args.out, console=console,
+                          seeds=args.seeds, methods=methods, jobs=args.jobs)
                 return 0
             if args.bench in _SIMPLE_BENCHES:
                 # imported here: these load MuJoCo (and open3d, OpenCV)

@@ -490,6 +490,21 @@ def _pair(t: Any) -> bool:
     return isinstance(t, (int, float)) and not isinstance(t, bool)
 
 
+def _console_tables(data: Any) -> str:
+    """A bench's printed tables (``"tables": {title: {"columns": [...], "rows": [[...]]}}``)
+    as they appeared on the console, before the generic rendering of the rest."""
+    tables = data.get("tables") if isinstance(data, dict) else None
+    if not isinstance(tables, dict):
+        return ""
+    parts = []
+    for title, t in tables.items():
+        if isinstance(t, dict) and isinstance(t.get("columns"), list) \
+                and isinstance(t.get("rows"), list):
+            rows = ([esc(str(c)) for c in row] for row in t["rows"] if isinstance(row, list))
+            parts.append(_table([str(c) for c in t["columns"]], rows, esc(str(title))))
+    return "".join(parts)
+
+
 def _bench_title(path: Path, data: Any) -> str:
     if isinstance(data, dict):
         for key in ("benchmark", "title", "name"):
@@ -716,7 +731,7 @@ def build_html(folder: Path) -> str:
         page.notes.append("no run log (*.jsonl): no status timeline, confidence or TCP traces")
     benches = [(p, d) for p, d in loaded if not _is_demo_report(d)]
     for path, data in benches:
-        page.add(_bench_title(path, data), render_value(data))
+        page.add(_bench_title(path, data), _console_tables(data) + render_value(data))
     if not loaded:
         page.notes.append("no JSON results in the folder")
     if pngs:

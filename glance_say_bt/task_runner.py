@@ -1,30 +1,31 @@
-"""Play a task (``glance_say_bt.tasks``) through the real root tree in the MuJoCo twin and judge
-each step from the physics: the runner the task benchmark builds on.
+"""Play a task (``glance_say_bt.tasks``) through the real root tree in the MuJoCo twin with
+one interaction method (a front-end, :mod:`glance_say_bt.trees.frontends`) and a stated
+simulated user (:mod:`glance_say_bt.sim.task_user`), and judge each step from the physics:
+the runner the task benchmark builds on.
 
-The simulated user is the simplest one that follows the task file, stated here so no
-behaviour is hidden: for each step it looks at the step's target (gaze on the ellipse's
-centre with 6 px noise, as the test kit's users), speaks the command ``speak_after_s`` later
-as typed text (no word times: a deictic word resolves to what is looked at when the line
-is heard), answers "Shall I …?" with yes after ``reply_delay_s`` and any other question
-("which one?") by naming the object it means, and — when the step has a destination —
-moves its eyes there ``look_away_s`` after the step starts, before it speaks (a person says
-"put it there" looking at "there"); then it waits for the interaction to end
-(``step_timeout_s``) before the next step. The command duration is from the step's start
-to the command heard, the task duration from the first step's start to the last outcome.
+Each step becomes a :class:`~glance_say_bt.trees.frontends.StepGoal` (the primitive and
+objects its end conditions name) that the user pursues through the front-end; the step ends
+after the front-end's number of interactions for it, or at the first that does not end
+"done", or after ``step_timeout_s``. Definitions, as in the paper: **command duration** —
+from the step's start until the robot holds a complete command it acts on (primitive and
+objects; for ours the matched utterance, for gaze GUIs the last selection); **task
+duration** — from the first step's start to the last step's outcome. The remaining distance
+(gripper to the target object) at the command, over the distance at the step's start, is
+recorded for the shared-control ablation.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from glance_say_bt.tasks import Task, judge_step, snapshot_poses
+from glance_say_bt.sim.task_user import UserParams
+from glance_say_bt.tasks import Step, Task, judge_step, snapshot_poses
+from glance_say_bt.trees.frontends import FrontEnd, StepGoal, make_frontend
 
-SPEAK_AFTER_S = 1.0
-LOOK_AWAY_S = 0.5  # a step with a destination: eyes move there this long after its start
-REPLY_DELAY_S = 1.0
 STEP_TIMEOUT_S = 120.0
 
 
@@ -34,14 +35,17 @@ class StepResult:
     ok: bool
     why: str
     outcome: str | None
-    command_s: float | None  # step start -> command heard
+    command_s: float | None  # step start -> complete command
     duration_s: float | None  # step start -> outcome
+    start_distance_m: float | None = None  # gripper to the target at the step's start
+    command_distance_m: float | None = None  # ... at the command
 
 
 @dataclass
 class TaskResult:
     task: str
     seed: int
+    method: str = "ours"
     steps: list[StepResult] = field(default_factory=list)
 
     @property
@@ -54,26 +58,54 @@ class TaskResult:
         return float(sum(done)) if len(done) == len(self.steps) else None
 
 
-def run_task(task: Task, seed: int = 0, *, rate_hz: float = 20.0,
-             step_timeout_s: float = STEP_TIMEOUT_S) -> TaskResult:
-    """Run every step of ``task`` on the layout of ``seed``; a step that does not end within
-    ``step_timeout_s`` fails with that reason and ends the task (the arm is stopped)."""
+def step_goal(step: Step) -> StepGoal:
+    """The primitive and objects a step's end conditions ask for: ``held X`` -> pick(X);
+    ``on``/``in`` [X, Y] -> put(X, Y); ``in`` [beads(X), Y] -> pour(X, Y); ``swapped`` [A,
+    B] -> swap(A, B); else pick of what is glanced at."""
+    for cond in step.expect:
+        if cond.relation == "held":
+            return StepGoal("pick", (cond.args[0],), step.say, step.glance)
+        if cond.relation == "swapped":
+            return StepGoal("swap", tuple(cond.args[:2]), step.say, step.glance)
+        if cond.relation in ("on", "in") and len(cond.args) >= 2:
+            subject = cond.args[0]
+            if subject.startswith("beads(") and subject.endswith(")"):
+                return StepGoal("pour", (subject[6:-1], cond.args[1]), step.say, step.glance)
+            return StepGoal("put", (subject, cond.args[1]), step.say, step.glance)
+    return StepGoal("pick", (step.target,), step.say, step.glance)
+
+
+def run_task(task: Task, seed: int = 0, *, method: FrontEnd | str = "ours",
+             user: UserParams | None = None, rate_hz: float = 20.0,
+             step_timeout_s: float = STEP_TIMEOUT_S,
+             shared_control: str | None = None) -> TaskResult:
+    """Run every step of ``task`` on the layout of ``seed`` with front-end ``method`` and the
+    simulated ``user`` (default :class:`UserParams`); a step that does not end within
+    ``step_timeout_s`` fails with that reason and ends the task (the arm is stopped).
+    ``shared_control`` overrides the front-end's mode (the shared-control ablation)."""
     from glance_say_bt.sim.ego_source import SimEgoView
     from glance_say_bt.sim.head import HeadModel
-    from glance_say_bt.sim.scripted_user import AnsweringDialogue, FollowingGaze
+    from glance_say_bt.sim.task_user import SimulatedUser, user_dialogue
     from glance_say_bt.sim.twin import make_twin
+    from glance_say_bt.trees import keys
     from glance_say_bt.trees.root import Session
 
+    frontend = make_frontend(method)
     twin = make_twin(task.scene_spec(seed), settle_s=0.5)
     clock = twin.clock
-    user = FollowingGaze(np.random.default_rng([int(seed), 3]))
-    dialogue = AnsweringDialogue(clock, REPLY_DELAY_S)
+    holder: dict[str, Any] = {}
+    person = SimulatedUser(clock, frontend, _world_view(twin, holder),
+                           np.random.default_rng([int(seed), 3]), user or UserParams())
     ego = SimEgoView(clock, HeadModel(np.random.default_rng([int(seed), 11])))
-    session = Session.create(twin.ctx, dialogue, ego, user, rate_hz=rate_hz)
-    result = TaskResult(task.id, int(seed))
+    session = Session.create(twin.ctx, user_dialogue(person), ego, person, rate_hz=rate_hz,
+                             frontend=frontend,
+                             shared_control=shared_control or frontend.shared_control)
+    holder["session"] = session
+    holder["key"] = keys
+    result = TaskResult(task.id, int(seed), method=frontend.name)
     try:
         for step in task.steps:
-            outcome = _play_step(session, twin, user, dialogue, step, step_timeout_s)
+            outcome = _play_step(session, twin, person, step, step_timeout_s)
             result.steps.append(outcome)
             if not outcome.ok:
                 break
@@ -82,35 +114,79 @@ def run_task(task: Task, seed: int = 0, *, rate_hz: float = 20.0,
     return result
 
 
-def _play_step(session: Any, twin: Any, user: Any, dialogue: Any, step: Any,
-               timeout_s: float) -> StepResult:
+def _world_view(twin: Any, holder: dict[str, Any]) -> Any:
+    """What the simulated user sees of the world: true positions, the hand, the arm's offer."""
+    from glance_say_bt.sim.task_user import WorldView
+
+    def bb(key: str) -> Any:
+        session = holder.get("session")
+        return None if session is None else session.blackboard(key)
+
+    def pos(obj: str) -> tuple[float, float, float] | None:
+        return tuple(twin.world.body_pose(obj).pos_m) if obj in twin.world.object_ids else None
+
+    def label(obj: str) -> str:
+        return twin.scene.object(obj).label if twin.scene.has(obj) else obj
+
+    def offered() -> tuple[str, ...]:
+        command = bb(holder["key"].COMMAND)
+        params = getattr(command, "params", None) or {}
+        return tuple(v for v in params.values() if isinstance(v, str) and twin.scene.has(v))
+
+    return WorldView(pos, lambda: tuple(twin.robot.ee_pose().pos_m), twin.robot.holding,
+                     offered, lambda: bb(holder["key"].GUI), label)
+
+
+def _play_step(session: Any, twin: Any, person: Any, step: Step, timeout_s: float) -> StepResult:
+    from glance_say_bt.dialogue.matcher import CommandMatch
+    from glance_say_bt.trees import keys
+
+    goal = step_goal(step)
     start = snapshot_poses(twin.world)
     t0 = session.clock.now_s()
-    user.target = step.target
-    dialogue.meaning = f"the {twin.scene.object(step.target).label}" \
-        if twin.scene.has(step.target) else None
-    dialogue.add_replies("yes")
-    dialogue.user_says(step.say, delay_s=SPEAK_AFTER_S)
-    heard_at = None
+    person.begin_step(goal)
+    needed = person.frontend.interactions_needed(goal, twin.robot.holding())
+    before = session.blackboard(keys.COMMAND)
+    start_m = _distance(twin, goal.target)
+    command_at: float | None = None
+    command_m: float | None = None
+    done = 0
+    was_over = session.interaction_over()
     started = False
     for _ in range(int(timeout_s * session.rate_hz)):
         session.tick()
-        if step.destination is not None and session.clock.now_s() - t0 >= LOOK_AWAY_S:
-            user.target = step.destination
-        if heard_at is None and any(u.text == step.say for u in dialogue.heard):
-            heard_at = session.clock.now_s()
+        person.observe()
+        command = session.blackboard(keys.COMMAND)
+        if command_at is None and isinstance(command, CommandMatch) \
+                and command.kind == "command" and command is not before:
+            command_at, command_m = session.clock.now_s(), _distance(twin, goal.target)
         started = started or not session.waiting_for_command
-        if started and session.interaction_over():
-            break
+        over = started and session.interaction_over()
+        if over and not was_over:
+            if session.outcome != "done":
+                break
+            done += 1
+            started = False
+            if done >= needed:
+                break
+        was_over = over
     else:
         twin.robot.stop()
         return StepResult(step.say, False, f"did not end within {timeout_s:g} s",
-                          session.outcome, _since(heard_at, t0), None)
+                          session.outcome, _since(command_at, t0), None, start_m, command_m)
     ok, why = judge_step(step, twin.world, twin.robot.holding(), start)
     if session.outcome != "done":  # the physics may match by chance; the robot must agree
         ok, why = False, f"the interaction ended {session.outcome!r}; {why}"
-    return StepResult(step.say, ok, why, session.outcome, _since(heard_at, t0),
-                      session.clock.now_s() - t0)
+    return StepResult(step.say, ok, why, session.outcome, _since(command_at, t0),
+                      session.clock.now_s() - t0, start_m, command_m)
+
+
+def _distance(twin: Any, obj: str) -> float | None:
+    if obj not in twin.world.object_ids:
+        return None
+    tcp = np.asarray(twin.robot.ee_pose().pos_m)
+    d = float(np.linalg.norm(tcp - np.asarray(twin.world.body_pose(obj).pos_m)))
+    return d if math.isfinite(d) else None
 
 
 def _since(t: float | None, t0: float) -> float | None:

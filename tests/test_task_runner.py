@@ -15,7 +15,10 @@ def test_an_s3_sequence_pours_puts_and_swaps_physically() -> None:
     result = run_task(task, seed=0)
     assert result.success, [s.why for s in result.steps]
     assert [s.outcome for s in result.steps] == ["done", "done", "done"]
-    assert all(s.command_s is not None and 0.9 <= s.command_s <= 1.2 for s in result.steps)
+    # the command is complete once said: look + onset + words at 2.5 words/s, then matched
+    for s in result.steps:
+        words = len(s.say.split()) / 2.5
+        assert s.command_s is not None and words < s.command_s < words + 3.0, s
     assert result.duration_s is not None and result.duration_s > sum(
         s.command_s for s in result.steps)
 

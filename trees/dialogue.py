@@ -71,6 +71,7 @@ class _DialogueLeaf(py_trees.behaviour.Behaviour):
 class HearCommand(_DialogueLeaf):
     """Waits for an utterance and matches it to a primitive with gaze filling the objects."""
 
+    awaits_command = True  # the interaction's start: Session.waiting_for_command
     READS = (keys.RANKED, keys.CONFIDENCE, keys.HISTORY)
     WRITES = (keys.UTTERANCE, keys.COMMAND, keys.OUTCOME)
 

@@ -27,6 +27,7 @@ COMMAND = "/task/command"  # CommandMatch | None: the command being worked on
 CANDIDATES = "/task/candidates"  # tuple[str, ...]: objects to offer, best first
 CANDIDATE = "/task/candidate"  # str | None: the object the arm is offering now
 OUTCOME = "/task/outcome"  # str: how the last interaction ended (done, declined, ...)
+GUI = "/frontend/gui"  # GuiState | None: what a front-end shows the user (gaze buttons)
 
 ALL_KEYS = (
     EGO_OBJECTS,
@@ -47,4 +48,5 @@ ALL_KEYS = (
     CANDIDATES,
     CANDIDATE,
     OUTCOME,
+    GUI,
 )

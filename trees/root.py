@@ -38,6 +38,7 @@ from glance_say_bt.sim.gaze import EgoCamera
 from glance_say_bt.sources import EgoObjectSource, GazeSource
 from glance_say_bt.trees import keys
 from glance_say_bt.trees.dialogue import confirmation_subtree
+from glance_say_bt.trees.frontends import FrontEnd, make_frontend
 from glance_say_bt.trees.perception import (
     Aligner,
     AlignViews,
@@ -103,6 +104,7 @@ def build_root(
     reproject_gaze: bool = True,
     robot_view: RobotViewSource | None = None,
     aligner: Aligner | None = None,
+    frontend: FrontEnd | str | None = None,
 ) -> py_trees.behaviour.Behaviour:
     """The root behaviour; wrap it in :class:`Session` (or a BehaviourTree) to tick it.
 
@@ -118,9 +120,17 @@ def build_root(
     RGB-D view and object clouds; with it (and an ego source that hands out frames to align,
     :class:`~glance_say_bt.trees.perception.EgoAlignmentSource`) an :class:`AlignViews` leaf
     after ``PerceiveEgoView`` maps the ego tracks to the robot's objects (``aligner``,
-    default :class:`~glance_say_bt.perception.alignment.FeatureAligner`).
+    default :class:`~glance_say_bt.perception.alignment.FeatureAligner`). ``frontend``: the
+    interaction method under the stop branch (:mod:`glance_say_bt.trees.frontends`; a
+    :class:`~glance_say_bt.trees.frontends.FrontEnd` or its name; default ``"ours"``, the
+    confirmation dialogue); its own intent estimator is used unless ``estimator`` is given,
+    and ``shared_control`` applies as passed (give it the front-end's
+    ``shared_control`` to run it as designed).
     """
     config = resolve_shared_control(shared_control)
+    front = make_frontend(frontend)
+    if estimator is None:
+        estimator = front.estimator()
     if registry is None:
         import glance_say_bt.primitives  # noqa: F401  (registers the built-in primitives)
 
@@ -157,7 +167,8 @@ def build_root(
                 ctx.clock,
                 confirm_timeout_s=confirm_timeout_s,
                 shared_control=config,
-            ),
+            ) if front.name == "ours" else front.interaction(
+                ctx, registry, matcher, world.dialogue, ctx.clock, config),
         ]
     )
     root = py_trees.composites.Sequence("GlanceSay", memory=False)
@@ -274,11 +285,10 @@ class Session:
 
     @property
     def waiting_for_command(self) -> bool:
-        """The interaction is back at its start, listening for the next command."""
-        from glance_say_bt.trees.dialogue import HearCommand
-
+        """The interaction is back at its start, waiting for the next command (the leaf that
+        starts an interaction, ``HearCommand`` or a front-end's, has ``awaits_command``)."""
         return any(
-            isinstance(n, HearCommand) and n.status == py_trees.common.Status.RUNNING
+            getattr(n, "awaits_command", False) and n.status == py_trees.common.Status.RUNNING
             for n in self.tree.root.iterate()
         )
 

@@ -109,7 +109,10 @@ class PerceiveEgoView(py_trees.behaviour.Behaviour):
 
 
 class SampleGaze(py_trees.behaviour.Behaviour):
-    """This tick's gaze sample; malformed samples are counted and treated as missing."""
+    """This tick's gaze sample; malformed samples are counted and treated as missing.
+
+    The gaze source is handed what the user sees: the objects' ellipses and, while a
+    front-end shows them (:data:`keys.GUI`), its gaze buttons."""
 
     def __init__(
         self,
@@ -123,6 +126,7 @@ class SampleGaze(py_trees.behaviour.Behaviour):
         self.rate = SensorRate(rate_hz)
         self.bb = self.attach_blackboard_client(name)
         self.bb.register_key(keys.EGO_OBJECTS, access=Access.READ)
+        self.bb.register_key(keys.GUI, access=Access.READ)
         self.bb.register_key(keys.GAZE, access=Access.WRITE)
         self.bb.register_key(keys.GAZE_FRESH, access=Access.WRITE)
         self.malformed = 0
@@ -133,6 +137,9 @@ class SampleGaze(py_trees.behaviour.Behaviour):
             return Status.SUCCESS
         self.bb.set(keys.GAZE_FRESH, True)
         objects = read(self.bb, keys.EGO_OBJECTS, {})
+        gui = read(self.bb, keys.GUI)
+        if gui is not None and gui.buttons:  # a front-end's gaze buttons are in view too
+            objects = {**objects, **gui.buttons}
         try:
             gaze = as_gaze_point(self.source.gaze(self.clock.now_s(), objects))
             self.feedback_message = "no gaze (blink or dropout)" if gaze is None else "gaze ok"

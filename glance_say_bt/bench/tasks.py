@@ -1,0 +1,258 @@
+"""``glance-say bench tasks``: the paper's task-completeness, modality and shared-control
+tables, every interaction method over the same planner and robot in the MuJoCo twin.
+
+Each episode plays one task of a suite (``glance_say_bt/sim/data/tasks``: S3 sequences,
+S4 occlusion and overlap, S4-grid nine look-alike blocks) on the layout of one seed with one
+front-end (:mod:`glance_say_bt.trees.frontends`) and the stated simulated user
+(:class:`~glance_say_bt.sim.task_user.UserParams`, printed with the tables), judged from the
+physics (:func:`glance_say_bt.task_runner.run_task`). Figures per seed, then mean ± std over
+seeds: success = share of tasks whose every step succeeded; command duration = mean over
+steps of step start -> complete command; task duration = mean over successful tasks of
+first step start -> last outcome. The shared-control table compares our continuous mode with
+``discrete`` (no pre-command motion): the gripper's distance to the target object when the
+command is complete, over its distance at the step's start, on S4-grid. Perception: ground
+truth (the tree reads the simulator's scene graph and ego ellipses; the perception stack is
+measured by ``bench perception`` and ``bench align``), so these tables measure the
+interaction, not the detector.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rich.console import Console
+
+from glance_say_bt.bench.report import (
+    MeanStd,
+    ResultTable,
+    machine_info,
+    paper_cell,
+    run_parallel,
+    save_figure,
+    write_json,
+)
+
+MAIN_METHODS = ("ours", "fam_hri", "mr_gui", "glance_gaze", "freeview")
+MODALITY_METHODS = ("ours", "without_gaze", "without_speech")
+MAIN_SUITES = ("s3", "s4")
+GRID_SUITE = "s4_grid"
+STEP_TIMEOUT_S = 90.0
+
+# The paper's figures (Glance-Say, Table "task completeness" and the modality ablation);
+# only ours are quoted in the issue; the baselines' cells are not available offline.
+PAPER_MAIN: dict[str, dict[str, tuple[float, float, float]]] = {
+    "ours": {"s3": (0.98, 5.2, 36.4), "s4": (0.91, 2.4, 29.5)},  # success, command s, task s
+}
+PAPER_MODALITY: dict[str, tuple[float, float]] = {  # command s, success
+    "ours": (2.16, 0.93), "without_gaze": (4.48, 0.79), "without_speech": (3.93, 0.87),
+}
+PAPER_SHARED_CONTROL_REDUCTION = 0.40  # ~40 % less remaining distance with pre-command motion
+
+
+@dataclass(frozen=True)
+class Episode:
+    suite: str
+    task: str
+    seed: int
+    method: str
+    shared_control: str | None = None
+
+
+def _run_episode(ep: Episode) -> dict[str, Any]:
+    """One task run, as plain data (it crosses a process boundary)."""
+    from glance_say_bt.task_runner import run_task
+    from glance_say_bt.tasks import load_tasks
+
+    t0 = time.perf_counter()
+    task = load_tasks(ep.suite).task(ep.task)
+    try:
+        result = run_task(task, ep.seed, method=ep.method, step_timeout_s=STEP_TIMEOUT_S,
+                          shared_control=ep.shared_control)
+    except Exception as exc:  # a crash is a result to report, not the end of the bench
+        return {**ep.__dict__, "success": False, "steps": [], "task_s": None,
+                "error": f"{type(exc).__name__}: {exc}", "wall_s": time.perf_counter() - t0}
+    return {
+        **ep.__dict__,
+        "success": result.success,
+        "task_s": result.duration_s if result.success else None,
+        "steps": [s.__dict__ for s in result.steps],
+        "error": None,
+        "wall_s": time.perf_counter() - t0,
+    }
+
+
+def _episodes(quick: bool, seeds: int, methods: Sequence[str]) -> list[Episode]:
+    from glance_say_bt.tasks import load_tasks
+
+    work: list[Episode] = []
+    for seed in range(seeds):
+        for suite in MAIN_SUITES:
+            tasks = load_tasks(suite).tasks[:1] if quick else load_tasks(suite).tasks
+            work += [Episode(suite, t.id, seed, m) for t in tasks for m in methods
+                     if m in MAIN_METHODS]
+        grid = load_tasks(GRID_SUITE).tasks
+        grid = grid[:1] if quick else grid
+        work += [Episode(GRID_SUITE, t.id, seed, m) for t in grid for m in methods
+                 if m in MODALITY_METHODS]
+        if "ours" in methods:
+            work += [Episode(GRID_SUITE, t.id, seed, "ours", "discrete") for t in grid]
+    # the longest first, so the pool's last minutes are not one long run
+    slow = {"freeview": 0, "mr_gui": 1, "glance_gaze": 1, "without_speech": 2}
+    return sorted(work, key=lambda e: (slow.get(e.method, 3), e.suite != "s3"))
+
+
+def _per_seed(runs: list[dict[str, Any]], metric: str) -> MeanStd:
+    """``metric`` per seed (success rate, mean command or task duration), then over seeds."""
+    values = []
+    for seed in sorted({r["seed"] for r in runs}):
+        mine = [r for r in runs if r["seed"] == seed]
+        if metric == "success":
+            values.append(float(np.mean([r["success"] for r in mine])))
+        elif metric == "command_s":
+            cmd = [s["command_s"] for r in mine for s in r["steps"] if s["command_s"] is not None]
+            if cmd:
+                values.append(float(np.mean(cmd)))
+        elif metric == "task_s":
+            done = [r["task_s"] for r in mine if r["task_s"] is not None]
+            if done:
+                values.append(float(np.mean(done)))
+        elif metric == "remaining":
+            ratio = [s["command_distance_m"] / s["start_distance_m"] for r in mine
+                     for s in r["steps"] if s["command_distance_m"] is not None
+                     and s["start_distance_m"]]
+            if ratio:
+                values.append(float(np.mean(ratio)))
+    return MeanStd.of(values)
+
+
+def _select(runs: list[dict[str, Any]], suite: str, method: str,
+            shared_control: str | None = None) -> list[dict[str, Any]]:
+    return [r for r in runs if r["suite"] == suite and r["method"] == method
+            and r["shared_control"] == shared_control]
+
+
+def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
+        seeds: int | None = None, methods: Sequence[str] | None = None,
+        jobs: int | None = None) -> dict[str, Any]:
+    from glance_say_bt.sim.task_user import UserParams
+    from glance_say_bt.trees.frontends import make_frontend
+
+    console = console or Console()
+    seeds = seeds or (1 if quick else 2)
+    methods = tuple(methods or (*MAIN_METHODS, *[m for m in MODALITY_METHODS
+                                                  if m not in MAIN_METHODS]))
+    labels = {m: make_frontend(m).label for m in methods}
+    t0 = time.perf_counter()
+    work = _episodes(quick, seeds, methods)
+    console.print(f"bench tasks: {len(work)} task runs ({seeds} seed(s), "
+                  f"{len(methods)} methods) on up to {jobs or 'all'} cores ...")
+    runs = run_parallel(_run_episode, work, jobs)
+
+    main = ResultTable(
+        title=f"Task completeness (S3 sequences, S4 occlusion/overlap; {seeds} seed(s))",
+        columns=["method", "S3 success", "S3 command [s]", "S3 task [s]", "S4 success",
+                 "S4 command [s]", "S4 task [s]"],
+        caption="mean ± std over seeds; paper rows are the Glance-Say paper's figures "
+                "(only ours are quoted; — = not available offline)",
+    )
+    summary: dict[str, Any] = {"main": {}, "modality": {}, "shared_control": {}}
+    for m in (m for m in methods if m in MAIN_METHODS):
+        cells = []
+        summary["main"][m] = {}
+        for suite in MAIN_SUITES:
+            sel = _select(runs, suite, m)
+            figs = {k: _per_seed(sel, k) for k in ("success", "command_s", "task_s")}
+            summary["main"][m][suite] = {**figs, "runs": len(sel)}
+            cells += [figs["success"].fmt(2), figs["command_s"].fmt(1), figs["task_s"].fmt(1)]
+        main.add(labels[m], *cells)
+        if m in PAPER_MAIN:
+            p = PAPER_MAIN[m]
+            main.add(f"  paper: {labels[m]}", *(paper_cell(v, d) for s in MAIN_SUITES
+                                                  for v, d in zip(p[s], (2, 1, 1), strict=True)))
+    modality = ResultTable(
+        title=f"Modality ablation on S4-grid (nine look-alike blocks; {seeds} seed(s))",
+        columns=["method", "command [s]", "paper command [s]", "success", "paper success"],
+        caption="w/o gaze: speech only, rows and columns said in words; w/o speech: "
+                "sticky-glance + gaze buttons for the action and the answer",
+    )
+    for m in (m for m in methods if m in MODALITY_METHODS):
+        sel = _select(runs, GRID_SUITE, m)
+        cmd, ok = _per_seed(sel, "command_s"), _per_seed(sel, "success")
+        summary["modality"][m] = {"command_s": cmd, "success": ok, "runs": len(sel)}
+        p = PAPER_MODALITY.get(m)
+        modality.add(labels[m], cmd.fmt(2), paper_cell(p[0] if p else None),
+                     ok.fmt(2), paper_cell(p[1] if p else None))
+    shared = ResultTable(
+        title="Shared control: remaining distance at the command (S4-grid)",
+        columns=["mode", "remaining / start distance", "reduction vs discrete", "paper"],
+        caption="gripper to the target object when the command is complete, over the "
+                "distance at the step's start; discrete = no pre-command motion",
+    )
+    if "ours" in methods:
+        cont = _per_seed(_select(runs, GRID_SUITE, "ours"), "remaining")
+        disc = _per_seed(_select(runs, GRID_SUITE, "ours", "discrete"), "remaining")
+        reduction = 1.0 - cont.mean / disc.mean if cont.n and disc.n and disc.mean else None
+        summary["shared_control"] = {"continuous": cont, "discrete": disc,
+                                     "reduction": reduction}
+        shared.add("continuous (ours)", cont.fmt(2),
+                   "n/a" if reduction is None else f"{reduction:.0%}",
+                   f"~{PAPER_SHARED_CONTROL_REDUCTION:.0%} less")
+        shared.add("discrete (no pre-command motion)", disc.fmt(2), "—", "—")
+    for table in (main, modality, shared):
+        table.render(console)
+    user = UserParams().describe()
+    console.print("simulated user: " + "; ".join(f"{k}: {v}" for k, v in user.items()))
+    errors = [f"{r['method']}/{r['suite']}/{r['task']}/{r['seed']}: {r['error']}"
+              for r in runs if r["error"]]
+    if errors:
+        console.print(f"[yellow]{len(errors)} run(s) raised:[/] " + "; ".join(errors[:5]))
+    result = {
+        "benchmark": "tasks", "quick": quick, "seeds": seeds, "methods": list(methods),
+        "perception": "ground truth (simulator scene graph and ego ellipses)",
+        "user": user, "summary": summary, "runs": runs,
+        "tables": {t.title: {"columns": t.columns, "rows": t.rows}
+                   for t in (main, modality, shared)},
+        "errors": errors, "wall_s": time.perf_counter() - t0, "machine": machine_info(),
+    }
+    console.print(f"{len(runs)} runs in {result['wall_s']:.0f} s")
+    if out_dir is not None:
+        write_json(out_dir, "tasks", result)
+        _plot(summary, labels, out_dir)
+        console.print(f"wrote {out_dir / 'tasks.json'} and {out_dir / 'tasks.png'}")
+    return result
+
+
+def _plot(summary: dict[str, Any], labels: dict[str, str], out_dir: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 4, figsize=(16, 4))
+    names = list(summary["main"])
+    x = np.arange(len(names))
+    for ax, (metric, title) in zip(axes[:3], (("success", "success rate"),
+                                              ("command_s", "command duration [s]"),
+                                              ("task_s", "task duration [s]")), strict=True):
+        for i, suite in enumerate(MAIN_SUITES):
+            cells = [summary["main"][m][suite][metric] for m in names]
+            ax.bar(x + (i - 0.5) * 0.38, [c.mean if c.n else 0 for c in cells], 0.38,
+                   yerr=[c.std if c.n else 0 for c in cells], label=suite.upper(), capsize=3)
+        ax.set_xticks(x, [labels[m] for m in names], rotation=30, ha="right", fontsize=8)
+        ax.set_title(title)
+        ax.legend(fontsize=8)
+    mod = summary["modality"]
+    ax = axes[3]
+    ax.bar(np.arange(len(mod)), [c["command_s"].mean if c["command_s"].n else 0
+                                 for c in mod.values()],
+           yerr=[c["command_s"].std if c["command_s"].n else 0 for c in mod.values()],
+           capsize=3)
+    ax.set_xticks(np.arange(len(mod)), [labels[m] for m in mod], rotation=30, ha="right",
+                  fontsize=8)
+    ax.set_title("S4-grid command duration [s]")
+    save_figure(fig, out_dir / "tasks.png")
