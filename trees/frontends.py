@@ -237,6 +237,12 @@ def _hit(gaze: tuple[float, float], options: Mapping[str, Ellipse]) -> str | Non
 
 FRONT_ENDS: dict[str, str] = {
     "ours": "glance_say_bt.trees.frontends:OursFrontEnd",
+    "fam_hri": "glance_say_bt.trees.frontends_speech:FamHriFrontEnd",
+    "mr_gui": "glance_say_bt.trees.frontends_gui:MRGuiFrontEnd",
+    "glance_gaze": "glance_say_bt.trees.frontends_speech:GlanceGazeFrontEnd",
+    "freeview": "glance_say_bt.trees.frontends_gui:FreeViewFrontEnd",
+    "without_gaze": "glance_say_bt.trees.frontends_speech:WithoutGazeFrontEnd",
+    "without_speech": "glance_say_bt.trees.frontends_gui:WithoutSpeechFrontEnd",
 }
 """Front-end names -> ``module:Class``; :func:`register_frontend` adds more."""
 
