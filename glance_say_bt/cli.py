@@ -314,7 +314,11 @@ def build_parser() -> argparse.ArgumentParser:
     tasks_p.add_argument("--seeds", type=int, default=None, metavar="N",
                          help="layout seeds (default 2; 1 with --quick)")
     tasks_p.add_argument("--methods", default=None, metavar="A,B",
-                         help="comma-separated front-ends (default: all)")
+                         help="comma-separated front-ends (default: all): ours, fam_hri, "
+                         "mr_gui, glance_gaze, freeview, without_gaze, without_speech")
+    tasks_p.add_argument("--full", action="store_true",
+                         help="every task of every suite for every seed (default: a rotating "
+                         "share per seed, to fit 10 minutes on 2 cores)")
     _add_jobs(tasks_p)
 
     from glance_say_bt.bench import language
@@ -617,7 +621,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
                 methods = [m.strip() for m in args.methods.split(",")] if args.methods else None
                 tasks.run(quick=args.quick, out_dir=args.out, console=console,
-                          seeds=args.seeds, methods=methods, jobs=args.jobs)
+                          seeds=args.seeds, methods=methods, jobs=args.jobs,
+                          full=args.full)
                 return 0
             if args.bench in _SIMPLE_BENCHES:
                 # imported here: these load MuJoCo (and open3d, OpenCV)

@@ -5,7 +5,10 @@ Each episode plays one task of a suite (``glance_say_bt/sim/data/tasks``: S3 seq
 S4 occlusion and overlap, S4-grid nine look-alike blocks) on the layout of one seed with one
 front-end (:mod:`glance_say_bt.trees.frontends`) and the stated simulated user
 (:class:`~glance_say_bt.sim.task_user.UserParams`, printed with the tables), judged from the
-physics (:func:`glance_say_bt.task_runner.run_task`). Figures per seed, then mean ± std over
+physics (:func:`glance_say_bt.task_runner.run_task`). The default run takes
+:data:`PER_SEED_DEFAULT` tasks of each suite per seed, rotating through the suite from seed
+to seed, to fit 10 minutes on 2 cores; ``full=True`` (``--full``) plays every task for every
+seed. Figures per seed, then mean ± std over
 seeds: success = share of tasks whose every step succeeded; command duration = mean over
 steps of step start -> complete command; task duration = mean over successful tasks of
 first step start -> last outcome. The shared-control table compares our continuous mode with
@@ -42,6 +45,9 @@ MODALITY_METHODS = ("ours", "without_gaze", "without_speech")
 MAIN_SUITES = ("s3", "s4")
 GRID_SUITE = "s4_grid"
 STEP_TIMEOUT_S = 90.0
+# tasks per seed and suite: the default fits 10 minutes on 2 cores; --full runs every task
+PER_SEED_DEFAULT = {"s3": 2, "s4": 2, "s4_grid": 3}
+PER_SEED_QUICK = {"s3": 1, "s4": 1, "s4_grid": 1}
 
 # The paper's figures (Glance-Say, Table "task completeness" and the modality ablation);
 # only ours are quoted in the issue; the baselines' cells are not available offline.
@@ -86,17 +92,26 @@ def _run_episode(ep: Episode) -> dict[str, Any]:
     }
 
 
-def _episodes(quick: bool, seeds: int, methods: Sequence[str]) -> list[Episode]:
+def _rotation(tasks: Sequence[Any], seed: int, per_seed: int | None) -> list[Any]:
+    """``per_seed`` tasks for this seed, rotating through the suite so that consecutive
+    seeds cover it (``None``: every task)."""
+    if per_seed is None or per_seed >= len(tasks):
+        return list(tasks)
+    return [tasks[(seed * per_seed + i) % len(tasks)] for i in range(per_seed)]
+
+
+def _episodes(quick: bool, seeds: int, methods: Sequence[str], full: bool) -> list[Episode]:
     from glance_say_bt.tasks import load_tasks
 
+    per_seed = PER_SEED_QUICK if quick else None if full else PER_SEED_DEFAULT
     work: list[Episode] = []
     for seed in range(seeds):
         for suite in MAIN_SUITES:
-            tasks = load_tasks(suite).tasks[:1] if quick else load_tasks(suite).tasks
+            tasks = _rotation(load_tasks(suite).tasks, seed, per_seed[suite] if per_seed else None)
             work += [Episode(suite, t.id, seed, m) for t in tasks for m in methods
                      if m in MAIN_METHODS]
-        grid = load_tasks(GRID_SUITE).tasks
-        grid = grid[:1] if quick else grid
+        grid = _rotation(load_tasks(GRID_SUITE).tasks, seed,
+                         per_seed[GRID_SUITE] if per_seed else None)
         work += [Episode(GRID_SUITE, t.id, seed, m) for t in grid for m in methods
                  if m in MODALITY_METHODS]
         if "ours" in methods:
@@ -138,7 +153,7 @@ def _select(runs: list[dict[str, Any]], suite: str, method: str,
 
 def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
         seeds: int | None = None, methods: Sequence[str] | None = None,
-        jobs: int | None = None) -> dict[str, Any]:
+        jobs: int | None = None, full: bool = False) -> dict[str, Any]:
     from glance_say_bt.sim.task_user import UserParams
     from glance_say_bt.trees.frontends import make_frontend
 
@@ -148,7 +163,11 @@ def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
                                                   if m not in MAIN_METHODS]))
     labels = {m: make_frontend(m).label for m in methods}
     t0 = time.perf_counter()
-    work = _episodes(quick, seeds, methods)
+    unknown = [m for m in methods if m not in (*MAIN_METHODS, *MODALITY_METHODS)]
+    if unknown:
+        raise ValueError(f"unknown method(s) {', '.join(unknown)}; known: "
+                         f"{', '.join(dict.fromkeys((*MAIN_METHODS, *MODALITY_METHODS)))}")
+    work = _episodes(quick, seeds, methods, full)
     console.print(f"bench tasks: {len(work)} task runs ({seeds} seed(s), "
                   f"{len(methods)} methods) on up to {jobs or 'all'} cores ...")
     runs = run_parallel(_run_episode, work, jobs)
@@ -212,7 +231,9 @@ def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
     if errors:
         console.print(f"[yellow]{len(errors)} run(s) raised:[/] " + "; ".join(errors[:5]))
     result = {
-        "benchmark": "tasks", "quick": quick, "seeds": seeds, "methods": list(methods),
+        "benchmark": "tasks", "quick": quick, "full": full, "seeds": seeds,
+        "methods": list(methods), "tasks_per_seed": None if full else
+        (PER_SEED_QUICK if quick else PER_SEED_DEFAULT),
         "perception": "ground truth (simulator scene graph and ego ellipses)",
         "user": user, "summary": summary, "runs": runs,
         "tables": {t.title: {"columns": t.columns, "rows": t.rows}

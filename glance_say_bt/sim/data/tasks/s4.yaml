@@ -54,7 +54,8 @@ tasks:
         glance: lid_box
         expect:
           - {held: cup}
-      - say: put it there
+      # a glance picks objects, not free table: the user names the table
+      - say: put it down on the table
         glance: [cup, table]
         expect:
           - {on: [cup, table]}
