@@ -319,6 +319,9 @@ def build_parser() -> argparse.ArgumentParser:
     tasks_p.add_argument("--full", action="store_true",
                          help="every task of every suite for every seed (default: a rotating "
                          "share per seed, to fit 10 minutes on 2 cores)")
+    tasks_p.add_argument("--speech", choices=("text", "audio"), default="text",
+                         help="how the simulated user's words reach the robot: text with word "
+                         "times (default), or espeak-ng audio through pocketsphinx")
     _add_jobs(tasks_p)
 
     from glance_say_bt.bench import language
@@ -450,6 +453,16 @@ def _check_seeds_jobs(args: argparse.Namespace) -> None:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
     if args.jobs is not None and args.jobs < 1:
         raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
+
+
+def _cmd_bench_tasks(args: argparse.Namespace, console: Console) -> int:
+    _check_seeds_jobs(args)
+    from glance_say_bt.bench import tasks  # imported here: it loads MuJoCo
+
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
+    tasks.run(quick=args.quick, out_dir=args.out, console=console, seeds=args.seeds,
+              methods=methods, jobs=args.jobs, full=args.full, speech=args.speech)
+    return 0
 
 
 def _cmd_bench_primitives(args: argparse.Namespace, console: Console) -> int:
@@ -617,13 +630,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                            trials=args.trials, jobs=args.jobs)
                 return 0
             if args.bench == "tasks":
-                from glance_say_bt.bench import tasks  # imported here: it loads MuJoCo
-
-                methods = [m.strip() for m in args.methods.split(",")] if args.methods else None
-                tasks.run(quick=args.quick, out_dir=args.out, console=console,
-                          seeds=args.seeds, methods=methods, jobs=args.jobs,
-                          full=args.full)
-                return 0
+                return _cmd_bench_tasks(args, console)
             if args.bench in _SIMPLE_BENCHES:
                 # imported here: these load MuJoCo (and open3d, OpenCV)
                 bench_module = importlib.import_module(_SIMPLE_BENCHES[args.bench])

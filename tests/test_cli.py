@@ -19,6 +19,7 @@ from glance_say_bt.cli import build_parser, main
         ["bench", "tick"],
         ["bench", "primitives"],
         ["bench", "control"],
+        ["bench", "tasks"],
         ["train"],
         ["train", "lstm"],
     ],
@@ -116,7 +117,8 @@ def test_unknown_world_is_rejected_by_the_parser(capsys) -> None:
 
 
 def _fake_bench(monkeypatch, name: str) -> list[dict]:
-    """Replace glance_say_bt.bench.<name> by a module whose main records its arguments."""
+    """Replace glance_say_bt.bench.<name> by a module whose main (or run) records its
+    arguments."""
     import sys
     import types
 
@@ -124,7 +126,7 @@ def _fake_bench(monkeypatch, name: str) -> list[dict]:
 
     calls: list[dict] = []
     fake = types.ModuleType(f"glance_say_bt.bench.{name}")
-    fake.main = lambda **kwargs: calls.append(kwargs) or {}
+    fake.main = fake.run = lambda **kwargs: calls.append(kwargs) or {}
     monkeypatch.setitem(sys.modules, fake.__name__, fake)
     monkeypatch.setattr(glance_say_bt.bench, name, fake, raising=False)
     return calls
@@ -149,7 +151,23 @@ def test_bench_control_passes_its_flags_through(monkeypatch, tmp_path) -> None:
     assert kwargs == {"quick": False, "out_dir": tmp_path, "seeds": None, "jobs": None}
 
 
-@pytest.mark.parametrize("bench", ["primitives", "control"])
+def test_bench_tasks_passes_its_flags_through(monkeypatch, tmp_path) -> None:
+    calls = _fake_bench(monkeypatch, "tasks")
+    argv = ["bench", "tasks", "--quick", "--out", str(tmp_path), "--seeds", "3", "--methods",
+            "ours, mr_gui", "--jobs", "2", "--full", "--speech", "audio"]
+    assert main(argv) == 0
+    (kwargs,) = calls
+    assert kwargs.pop("console") is not None
+    assert kwargs == {"quick": True, "out_dir": tmp_path, "seeds": 3, "jobs": 2,
+                      "methods": ["ours", "mr_gui"], "full": True, "speech": "audio"}
+
+
+def test_bench_tasks_rejects_an_unknown_method(capsys, tmp_path) -> None:
+    assert main(["bench", "tasks", "--methods", "telepathy", "--out", str(tmp_path)]) == 2
+    assert "unknown front-end 'telepathy'" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("bench", ["primitives", "control", "tasks"])
 @pytest.mark.parametrize(("flag", "value"), [("--seeds", "0"), ("--jobs", "0")])
 def test_bench_counts_must_be_positive(bench, flag, value, monkeypatch, capsys) -> None:
     calls = _fake_bench(monkeypatch, bench)

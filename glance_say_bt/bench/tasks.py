@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -67,10 +67,12 @@ class Episode:
     seed: int
     method: str
     shared_control: str | None = None
+    speech: str = "text"
 
 
 def _run_episode(ep: Episode) -> dict[str, Any]:
     """One task run, as plain data (it crosses a process boundary)."""
+    from glance_say_bt.sim.task_user import UserParams
     from glance_say_bt.task_runner import run_task
     from glance_say_bt.tasks import load_tasks
 
@@ -78,7 +80,7 @@ def _run_episode(ep: Episode) -> dict[str, Any]:
     task = load_tasks(ep.suite).task(ep.task)
     try:
         result = run_task(task, ep.seed, method=ep.method, step_timeout_s=STEP_TIMEOUT_S,
-                          shared_control=ep.shared_control)
+                          shared_control=ep.shared_control, user=UserParams(speech=ep.speech))
     except Exception as exc:  # a crash is a result to report, not the end of the bench
         return {**ep.__dict__, "success": False, "steps": [], "task_s": None,
                 "error": f"{type(exc).__name__}: {exc}", "wall_s": time.perf_counter() - t0}
@@ -100,7 +102,8 @@ def _rotation(tasks: Sequence[Any], seed: int, per_seed: int | None) -> list[Any
     return [tasks[(seed * per_seed + i) % len(tasks)] for i in range(per_seed)]
 
 
-def _episodes(quick: bool, seeds: int, methods: Sequence[str], full: bool) -> list[Episode]:
+def _episodes(quick: bool, seeds: int, methods: Sequence[str], full: bool,
+              speech: str = "text") -> list[Episode]:
     from glance_say_bt.tasks import load_tasks
 
     per_seed = PER_SEED_QUICK if quick else None if full else PER_SEED_DEFAULT
@@ -118,6 +121,7 @@ def _episodes(quick: bool, seeds: int, methods: Sequence[str], full: bool) -> li
             work += [Episode(GRID_SUITE, t.id, seed, "ours", "discrete") for t in grid]
     # the longest first, so the pool's last minutes are not one long run
     slow = {"freeview": 0, "mr_gui": 1, "glance_gaze": 1, "without_speech": 2}
+    work = [replace(e, speech=speech) for e in work]
     return sorted(work, key=lambda e: (slow.get(e.method, 3), e.suite != "s3"))
 
 
@@ -153,7 +157,7 @@ def _select(runs: list[dict[str, Any]], suite: str, method: str,
 
 def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
         seeds: int | None = None, methods: Sequence[str] | None = None,
-        jobs: int | None = None, full: bool = False) -> dict[str, Any]:
+        jobs: int | None = None, full: bool = False, speech: str = "text") -> dict[str, Any]:
     from glance_say_bt.sim.task_user import UserParams
     from glance_say_bt.trees.frontends import make_frontend
 
@@ -167,7 +171,7 @@ def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
     if unknown:
         raise ValueError(f"unknown method(s) {', '.join(unknown)}; known: "
                          f"{', '.join(dict.fromkeys((*MAIN_METHODS, *MODALITY_METHODS)))}")
-    work = _episodes(quick, seeds, methods, full)
+    work = _episodes(quick, seeds, methods, full, speech)
     console.print(f"bench tasks: {len(work)} task runs ({seeds} seed(s), "
                   f"{len(methods)} methods) on up to {jobs or 'all'} cores ...")
     runs = run_parallel(_run_episode, work, jobs)
@@ -224,7 +228,7 @@ def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
         shared.add("discrete (no pre-command motion)", disc.fmt(2), "—", "—")
     for table in (main, modality, shared):
         table.render(console)
-    user = UserParams().describe()
+    user = UserParams(speech=speech).describe()
     console.print("simulated user: " + "; ".join(f"{k}: {v}" for k, v in user.items()))
     errors = [f"{r['method']}/{r['suite']}/{r['task']}/{r['seed']}: {r['error']}"
               for r in runs if r["error"]]
