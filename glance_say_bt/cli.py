@@ -322,6 +322,9 @@ def build_parser() -> argparse.ArgumentParser:
     tasks_p.add_argument("--speech", choices=("text", "audio"), default="text",
                          help="how the simulated user's words reach the robot: text with word "
                          "times (default), or espeak-ng audio through pocketsphinx")
+    tasks_p.add_argument("--perception", choices=("given", "perceived"), default="given",
+                         help="what the tree works on: the simulator's objects (default) or "
+                         "what the robot's perception found (slower: look-around, rendering)")
     _add_jobs(tasks_p)
 
     from glance_say_bt.bench import language
@@ -461,7 +464,8 @@ def _cmd_bench_tasks(args: argparse.Namespace, console: Console) -> int:
 
     methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
     tasks.run(quick=args.quick, out_dir=args.out, console=console, seeds=args.seeds,
-              methods=methods, jobs=args.jobs, full=args.full, speech=args.speech)
+              methods=methods, jobs=args.jobs, full=args.full, speech=args.speech,
+              perception=args.perception)
     return 0
 
 

@@ -406,6 +406,16 @@ def _sim_world(
     head = HeadModel(np.random.default_rng(head_seed))
     if not perceived:
         return twin, head, SimEgoView(twin.clock, head), None
+    ego, workspace = perceive_workspace(twin, head, seed)
+    return twin, head, ego, workspace
+
+
+def perceive_workspace(twin: SimTwin, head: Any, seed: int) -> tuple[Any, Any]:
+    """Switch a twin (built with ``perception_hooks``) to what perception makes of it: the
+    arm drives through the viewpoints and home (before the session's clock starts), the
+    scene graph holds the perceived objects with on/in read from their boxes, and the ego
+    view renders frames to align. Returns the ego source and the workspace view (the
+    robot's views, for ``build_root(robot_view=...)``)."""
     from glance_say_bt.sim.perceived import (
         AlignableEgoView,
         compare_with_truth,
@@ -413,17 +423,15 @@ def _sim_world(
         perceived_scene_objects,
     )
 
-    # the scene graph's on/in now come from the boxes, as a camera reads them
     twin.relations_from = "geometry"
     twin.sync()
-    # the arm drives through the viewpoints and home before the session's clock starts
     workspace = look_around(twin.world, robot=twin.robot, wait=twin.robot.step,
                             rng=np.random.default_rng([int(seed), 13]))
     workspace.truth_check = compare_with_truth(workspace, twin.world)  # before anything moves
     twin.use_perceived(perceived_scene_objects(workspace, twin.scene))
     ego = AlignableEgoView(twin.world, twin.clock, head,
                            rng=np.random.default_rng([int(seed), 17]))
-    return twin, head, ego, workspace
+    return ego, workspace
 
 
 def start(
@@ -497,7 +505,7 @@ def start(
         if dialogue is not None
         else ScriptedDialogue(clock, script=scenario.script, replies=scenario.replies)
     )
-    heard_by_tree = _voiced(talk, graph, clock) if voice else talk
+    heard_by_tree = voiced_dialogue(talk, graph) if voice else talk
     session = Session.create(
         ctx,
         heard_by_tree,
@@ -508,7 +516,7 @@ def start(
         log_meta={"scenario": name, "seed": seed, "world": world, "voice": voice,
                   "perception": perception},
         robot_view=workspace,
-        aligner=_ego_aligner() if workspace is not None else None,
+        aligner=ego_aligner() if workspace is not None else None,
     )
     run_ = ScenarioRun(
         scenario, session, user, talk, initial,
@@ -535,14 +543,16 @@ def resolve_perception(perception: str | None, world: str) -> tuple[str, str | N
     return ("perceived", None) if ok else ("given", why)
 
 
-def _ego_aligner() -> Any:
-    from glance_say_bt.sim.perceived import ego_aligner
+def ego_aligner() -> Any:
+    """The aligner the perceived sim world's tree uses (imports OpenCV on first use)."""
+    from glance_say_bt.sim.perceived import ego_aligner as make
 
-    return ego_aligner()
+    return make()
 
 
-def _voiced(talk: Any, scene: SceneGraph, clock: FakeClock) -> Any:
-    """The user's lines through espeak-ng and pocketsphinx (the whole audio path)."""
+def voiced_dialogue(talk: Any, scene: SceneGraph) -> Any:
+    """The user's lines through espeak-ng and pocketsphinx (the whole audio path), the
+    recogniser's grammar built from the registry and the scene's names."""
     import glance_say_bt.primitives  # noqa: F401  (the grammar comes from the registry)
     from glance_say_bt.dialogue.grammar import scene_vocabulary
     from glance_say_bt.dialogue.recognition import PocketSphinxRecognizer

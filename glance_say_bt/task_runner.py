@@ -78,28 +78,48 @@ def step_goal(step: Step) -> StepGoal:
 def run_task(task: Task, seed: int = 0, *, method: FrontEnd | str = "ours",
              user: UserParams | None = None, rate_hz: float = 20.0,
              step_timeout_s: float = STEP_TIMEOUT_S,
-             shared_control: str | None = None) -> TaskResult:
+             shared_control: str | None = None, perception: str = "given") -> TaskResult:
     """Run every step of ``task`` on the layout of ``seed`` with front-end ``method`` and the
     simulated ``user`` (default :class:`UserParams`); a step that does not end within
     ``step_timeout_s`` fails with that reason and ends the task (the arm is stopped).
-    ``shared_control`` overrides the front-end's mode (the shared-control ablation)."""
+    ``shared_control`` overrides the front-end's mode (the shared-control ablation).
+    ``perception``: ``"given"`` (the simulator's scene graph and ego ellipses) or
+    ``"perceived"`` (the robot looks around first and the tree works on what its perception
+    found, as ``glance-say demo`` does; needs rendering)."""
+    from glance_say_bt.scenarios import ego_aligner, perceive_workspace, voiced_dialogue
     from glance_say_bt.sim.ego_source import SimEgoView
     from glance_say_bt.sim.head import HeadModel
-    from glance_say_bt.sim.task_user import SimulatedUser, user_dialogue
+    from glance_say_bt.sim.task_user import SimulatedUser
     from glance_say_bt.sim.twin import make_twin
     from glance_say_bt.trees import keys
     from glance_say_bt.trees.root import Session
 
+    if perception not in ("given", "perceived"):
+        raise ValueError(f"perception must be 'given' or 'perceived', got {perception!r}")
     frontend = make_frontend(method)
-    twin = make_twin(task.scene_spec(seed), settle_s=0.5)
+    hooks: tuple[Any, ...] = ()
+    if perception == "perceived":
+        from glance_say_bt.sim.perceived import perception_hooks
+
+        hooks = tuple(perception_hooks(texture_seed=int(seed)))
+    twin = make_twin(task.scene_spec(seed), spec_hooks=hooks, settle_s=0.5)
     clock = twin.clock
+    head = HeadModel(np.random.default_rng([int(seed), 11]))
+    workspace = None
+    if perception == "perceived":
+        ego, workspace = perceive_workspace(twin, head, int(seed))
+    else:
+        ego = SimEgoView(clock, head)
     holder: dict[str, Any] = {}
+    params = user or UserParams()
     person = SimulatedUser(clock, frontend, _world_view(twin, holder),
-                           np.random.default_rng([int(seed), 3]), user or UserParams())
-    ego = SimEgoView(clock, HeadModel(np.random.default_rng([int(seed), 11])))
-    session = Session.create(twin.ctx, user_dialogue(person), ego, person, rate_hz=rate_hz,
+                           np.random.default_rng([int(seed), 3]), params)
+    heard = voiced_dialogue(person, twin.scene) if params.speech == "audio" else person
+    session = Session.create(twin.ctx, heard, ego, person, rate_hz=rate_hz,
                              frontend=frontend,
-                             shared_control=shared_control or frontend.shared_control)
+                             shared_control=shared_control or frontend.shared_control,
+                             robot_view=workspace,
+                             aligner=ego_aligner() if workspace is not None else None)
     holder["session"] = session
     holder["key"] = keys
     result = TaskResult(task.id, int(seed), method=frontend.name)

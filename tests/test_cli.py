@@ -154,12 +154,14 @@ def test_bench_control_passes_its_flags_through(monkeypatch, tmp_path) -> None:
 def test_bench_tasks_passes_its_flags_through(monkeypatch, tmp_path) -> None:
     calls = _fake_bench(monkeypatch, "tasks")
     argv = ["bench", "tasks", "--quick", "--out", str(tmp_path), "--seeds", "3", "--methods",
-            "ours, mr_gui", "--jobs", "2", "--full", "--speech", "audio"]
+            "ours, mr_gui", "--jobs", "2", "--full", "--speech", "audio",
+            "--perception", "perceived"]
     assert main(argv) == 0
     (kwargs,) = calls
     assert kwargs.pop("console") is not None
     assert kwargs == {"quick": True, "out_dir": tmp_path, "seeds": 3, "jobs": 2,
-                      "methods": ["ours", "mr_gui"], "full": True, "speech": "audio"}
+                      "methods": ["ours", "mr_gui"], "full": True, "speech": "audio",
+                      "perception": "perceived"}
 
 
 def test_bench_tasks_rejects_an_unknown_method(capsys, tmp_path) -> None:

@@ -34,3 +34,22 @@ def test_a_step_that_never_ends_fails_with_the_reason() -> None:
     result = run_task(task, seed=0, step_timeout_s=2.0)  # far too short for a pour
     assert not result.success and len(result.steps) == 1
     assert "did not end within 2 s" in result.steps[0].why
+
+
+def test_a_task_runs_on_what_perception_found_and_through_the_audio_path() -> None:
+    from glance_say_bt.dialogue.voice import espeak_available
+    from glance_say_bt.sim.gl import rendering_available
+    from glance_say_bt.sim.task_user import UserParams
+
+    if not rendering_available()[0]:
+        pytest.skip("perceived mode renders the cameras")
+    if not espeak_available():
+        pytest.skip("the audio path needs apt espeak-ng")
+    task = load_tasks("s4_grid").task("grasp_r1c2")
+    result = run_task(task, seed=0, perception="perceived", user=UserParams(speech="audio"))
+    assert result.success, [s.why for s in result.steps]
+
+
+def test_unknown_perception_mode_is_a_clear_error() -> None:
+    with pytest.raises(ValueError, match="perception must be 'given' or 'perceived'"):
+        run_task(load_tasks("s3").tasks[0], perception="telepathic")

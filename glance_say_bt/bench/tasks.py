@@ -14,9 +14,10 @@ steps of step start -> complete command; task duration = mean over successful ta
 first step start -> last outcome. The shared-control table compares our continuous mode with
 ``discrete`` (no pre-command motion): the gripper's distance to the target object when the
 command is complete, over its distance at the step's start, on S4-grid. Perception: ground
-truth (the tree reads the simulator's scene graph and ego ellipses; the perception stack is
-measured by ``bench perception`` and ``bench align``), so these tables measure the
-interaction, not the detector.
+truth by default (the tree reads the simulator's scene graph and ego ellipses; the
+perception stack is measured by ``bench perception`` and ``bench align``), so the tables
+measure the interaction, not the detector; ``perception="perceived"`` runs every episode on
+what the robot's perception found (about 30 s more per episode: the look-around, rendering).
 """
 
 from __future__ import annotations
@@ -60,6 +61,13 @@ PAPER_MODALITY: dict[str, tuple[float, float]] = {  # command s, success
 PAPER_SHARED_CONTROL_REDUCTION = 0.40  # ~40 % less remaining distance with pre-command motion
 
 
+PERCEPTION_TEXT = {
+    "given": "ground truth (the simulator's scene graph and ego ellipses)",
+    "perceived": "perceived (wrist-camera clouds after a look-around, rendered ego frames "
+                 "through the tracker, views aligned by SIFT + PnP)",
+}
+
+
 @dataclass(frozen=True)
 class Episode:
     suite: str
@@ -68,6 +76,7 @@ class Episode:
     method: str
     shared_control: str | None = None
     speech: str = "text"
+    perception: str = "given"
 
 
 def _run_episode(ep: Episode) -> dict[str, Any]:
@@ -80,7 +89,8 @@ def _run_episode(ep: Episode) -> dict[str, Any]:
     task = load_tasks(ep.suite).task(ep.task)
     try:
         result = run_task(task, ep.seed, method=ep.method, step_timeout_s=STEP_TIMEOUT_S,
-                          shared_control=ep.shared_control, user=UserParams(speech=ep.speech))
+                          shared_control=ep.shared_control, user=UserParams(speech=ep.speech),
+                          perception=ep.perception)
     except Exception as exc:  # a crash is a result to report, not the end of the bench
         return {**ep.__dict__, "success": False, "steps": [], "task_s": None,
                 "error": f"{type(exc).__name__}: {exc}", "wall_s": time.perf_counter() - t0}
@@ -103,7 +113,7 @@ def _rotation(tasks: Sequence[Any], seed: int, per_seed: int | None) -> list[Any
 
 
 def _episodes(quick: bool, seeds: int, methods: Sequence[str], full: bool,
-              speech: str = "text") -> list[Episode]:
+              speech: str = "text", perception: str = "given") -> list[Episode]:
     from glance_say_bt.tasks import load_tasks
 
     per_seed = PER_SEED_QUICK if quick else None if full else PER_SEED_DEFAULT
@@ -121,7 +131,7 @@ def _episodes(quick: bool, seeds: int, methods: Sequence[str], full: bool,
             work += [Episode(GRID_SUITE, t.id, seed, "ours", "discrete") for t in grid]
     # the longest first, so the pool's last minutes are not one long run
     slow = {"freeview": 0, "mr_gui": 1, "glance_gaze": 1, "without_speech": 2}
-    work = [replace(e, speech=speech) for e in work]
+    work = [replace(e, speech=speech, perception=perception) for e in work]
     return sorted(work, key=lambda e: (slow.get(e.method, 3), e.suite != "s3"))
 
 
@@ -157,7 +167,8 @@ def _select(runs: list[dict[str, Any]], suite: str, method: str,
 
 def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
         seeds: int | None = None, methods: Sequence[str] | None = None,
-        jobs: int | None = None, full: bool = False, speech: str = "text") -> dict[str, Any]:
+        jobs: int | None = None, full: bool = False, speech: str = "text",
+        perception: str = "given") -> dict[str, Any]:
     from glance_say_bt.sim.task_user import UserParams
     from glance_say_bt.trees.frontends import make_frontend
 
@@ -171,7 +182,9 @@ def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
     if unknown:
         raise ValueError(f"unknown method(s) {', '.join(unknown)}; known: "
                          f"{', '.join(dict.fromkeys((*MAIN_METHODS, *MODALITY_METHODS)))}")
-    work = _episodes(quick, seeds, methods, full, speech)
+    if perception not in ("given", "perceived"):
+        raise ValueError(f"perception must be 'given' or 'perceived', got {perception!r}")
+    work = _episodes(quick, seeds, methods, full, speech, perception)
     console.print(f"bench tasks: {len(work)} task runs ({seeds} seed(s), "
                   f"{len(methods)} methods) on up to {jobs or 'all'} cores ...")
     runs = run_parallel(_run_episode, work, jobs)
@@ -229,6 +242,7 @@ def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
     for table in (main, modality, shared):
         table.render(console)
     user = UserParams(speech=speech).describe()
+    console.print(f"perception: {PERCEPTION_TEXT[perception]}")
     console.print("simulated user: " + "; ".join(f"{k}: {v}" for k, v in user.items()))
     errors = [f"{r['method']}/{r['suite']}/{r['task']}/{r['seed']}: {r['error']}"
               for r in runs if r["error"]]
@@ -238,7 +252,7 @@ def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
         "benchmark": "tasks", "quick": quick, "full": full, "seeds": seeds,
         "methods": list(methods), "tasks_per_seed": None if full else
         (PER_SEED_QUICK if quick else PER_SEED_DEFAULT),
-        "perception": "ground truth (simulator scene graph and ego ellipses)",
+        "perception": PERCEPTION_TEXT[perception],
         "user": user, "summary": summary, "runs": runs,
         "tables": {t.title: {"columns": t.columns, "rows": t.rows}
                    for t in (main, modality, shared)},

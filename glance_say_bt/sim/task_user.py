@@ -31,7 +31,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
@@ -250,17 +249,3 @@ def _same_command(offered: tuple[str, ...], goal: StepGoal) -> bool:
     if goal.action == "swap":
         return sorted(offered[:2]) == sorted(goal.objects[:2])
     return tuple(offered[: len(goal.objects)]) == goal.objects
-
-
-def user_dialogue(user: SimulatedUser, recognizer: Any = None) -> Any:
-    """The user's voice as the robot hears it: the text itself, or with ``speech="audio"``
-    espeak-ng audio decoded by ``recognizer`` (pocketsphinx by default)."""
-    if user.params.speech == "text":
-        return user
-    from glance_say_bt.dialogue.speech import VoicedDialogue
-
-    if recognizer is None:
-        from glance_say_bt.dialogue.recognition import PocketSphinxRecognizer
-
-        recognizer = PocketSphinxRecognizer()
-    return VoicedDialogue(user, recognizer, voice=user.params.voice)
