@@ -7,8 +7,10 @@ Each step becomes a :class:`~glance_say_bt.trees.frontends.StepGoal` (the primit
 objects its end conditions name) that the user pursues through the front-end; the step ends
 after the front-end's number of interactions for it, or at the first that does not end
 "done", or after ``step_timeout_s``. Definitions, as in the paper: **command duration** —
-from the step's start until the robot holds a complete command it acts on (primitive and
-objects; for ours the matched utterance, for gaze GUIs the last selection); **task
+from the step's start until the robot holds the step's complete command (primitive and
+objects: for ours the matched utterance, for gaze GUIs the last selection; the first
+complete command whose primitive is the step's, else the last one; plus the front-end's
+``command_latency_s`` when it determines the target later, as FAM-HRI's fusion); **task
 duration** — from the first step's start to the last step's outcome. The remaining distance
 (gripper to the target object) at the command, over the distance at the step's start, is
 recorded for the shared-control ablation.
@@ -170,6 +172,8 @@ def _play_step(session: Any, twin: Any, person: Any, step: Step, timeout_s: floa
     start_m = _distance(twin, goal.target)
     command_at: float | None = None
     command_m: float | None = None
+    matched = False
+    latency = float(getattr(person.frontend, "command_latency_s", 0.0))
     done = 0
     was_over = session.interaction_over()
     started = False
@@ -177,9 +181,12 @@ def _play_step(session: Any, twin: Any, person: Any, step: Step, timeout_s: floa
         session.tick()
         person.observe()
         command = session.blackboard(keys.COMMAND)
-        if command_at is None and isinstance(command, CommandMatch) \
-                and command.kind == "command" and command is not before:
-            command_at, command_m = session.clock.now_s(), _distance(twin, goal.target)
+        if isinstance(command, CommandMatch) and command.kind == "command" \
+                and command is not before and not matched:
+            # the step's own command (a GUI's pick before its put is not yet the command)
+            before = command
+            matched = command.primitive == goal.action
+            command_at, command_m = session.clock.now_s() + latency, _distance(twin, goal.target)
         started = started or not session.waiting_for_command
         over = started and session.interaction_over()
         if over and not was_over:

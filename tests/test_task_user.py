@@ -121,3 +121,14 @@ def test_step_goals_come_from_the_end_conditions() -> None:
     assert step(EndCondition("on", ("cup", "plate"))).action == "put"
     assert step(EndCondition("swapped", ("can", "bottle"))).action == "swap"
     assert step(EndCondition("hand_empty")).action == "pick"  # nothing named: the glance
+
+
+def test_the_user_looks_past_a_smaller_outline_in_front_of_the_target() -> None:
+    from glance_say_bt.sim.task_user import visible_point
+
+    plate = Ellipse(200, 200, 60, 30)
+    bottle = Ellipse(200, 200, 15, 40)  # stands in front of the plate's centre
+    point = visible_point("plate", {"plate": plate, "bottle": bottle})
+    assert plate.contains(point) and not bottle.contains(point)
+    assert visible_point("bottle", {"plate": plate, "bottle": bottle}) == (200, 200)
+    assert visible_point("plate", {"plate": plate}) == (200, 200)

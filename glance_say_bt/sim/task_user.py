@@ -20,7 +20,7 @@ What they do, for any front-end (:mod:`glance_say_bt.trees.frontends`):
   the command offered (the object the arm went to and the rest of the question, e.g. the
   destination) is the one they mean, else "no", each flipped with ``false_no_rate`` /
   ``false_yes_rate``. Any other question ("which one?") is answered by naming the object
-  meant.
+  meant (as the front-end's ``refer`` would, for one without pointing).
 
 Reaction times are log-normal (:class:`LogNormal`: median and the log's sigma), the usual
 shape of human response-time distributions.
@@ -216,8 +216,9 @@ class SimulatedUser:
         ell = ellipses.get(self._looking_at)
         if ell is None:
             return None
+        cx, cy = visible_point(self._looking_at, ellipses)
         dx, dy = self.rng.normal(0.0, self.params.gaze_noise_px, 2)
-        return (ell.cx + float(dx), ell.cy + float(dy))
+        return (cx + float(dx), cy + float(dy))
 
     # ------------------------------------------------------------------ DialogueIO
     def say(self, text: str) -> None:
@@ -233,7 +234,10 @@ class SimulatedUser:
                 right = not right
             self._queue("yes" if right else "no", reply_at)
         elif self.frontend.uses_speech:
-            self._queue(f"the {self.world.label(self.goal.target)}", reply_at)
+            refer = getattr(self.frontend, "refer", None)  # a front-end without pointing
+            name = refer(self.goal.target) if callable(refer) else \
+                f"the {self.world.label(self.goal.target)}"
+            self._queue(name, reply_at)
 
     def poll(self) -> Utterance | None:
         now = self.clock.now_s()
@@ -242,6 +246,27 @@ class SimulatedUser:
             self.heard.append(utterance)
             return utterance
         return None
+
+
+_DISC = [(r * np.cos(a), r * np.sin(a)) for r in (0.0, 0.35, 0.6, 0.8)
+         for a in np.linspace(0.0, 2 * np.pi, 1 if r == 0.0 else 12, endpoint=False)]
+
+
+def visible_point(key: str, ellipses: Mapping[str, Ellipse]) -> tuple[float, float]:
+    """Where a person looks to look at ``key``: its ellipse's centre, unless another
+    outline in front of it covers that (a bottle before the plate, a block in the bowl),
+    then the point of its ellipse nearest the centre that no smaller outline covers."""
+    ell = ellipses[key]
+    others = [o for k, o in ellipses.items() if k != key and o.a * o.b < ell.a * ell.b]
+    if not others:
+        return (ell.cx, ell.cy)
+    c, s = np.cos(ell.angle), np.sin(ell.angle)
+    for u, v in _DISC:
+        x, y = ell.a * u, ell.b * v
+        point = (ell.cx + c * x - s * y, ell.cy + s * x + c * y)
+        if not any(o.contains(point) for o in others):
+            return point
+    return (ell.cx, ell.cy)
 
 
 def _same_command(offered: tuple[str, ...], goal: StepGoal) -> bool:
