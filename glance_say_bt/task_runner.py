@@ -164,6 +164,9 @@ def _play_step(session: Any, twin: Any, person: Any, step: Step, timeout_s: floa
     from glance_say_bt.trees import keys
 
     goal = step_goal(step)
+    if not person.frontend.supports(goal):
+        return StepResult(step.say, False, f"{person.frontend.label} cannot express a "
+                          f"{goal.action}", None, None, None)
     start = snapshot_poses(twin.world)
     t0 = session.clock.now_s()
     person.begin_step(goal)

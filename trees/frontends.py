@@ -120,6 +120,11 @@ class FrontEnd:
         """The key (object id or ``button:...``) a user of this front-end looks at now."""
         return _glance_default(view)
 
+    def supports(self, goal: StepGoal) -> bool:
+        """Whether the interface can express the step at all (FreeView has no swap); a
+        runner fails a step it cannot express at once, with that reason."""
+        return True
+
     def interactions_needed(self, goal: StepGoal, holding: str | None) -> int:
         """How many interactions (each ending with an outcome) one step takes."""
         return 1
