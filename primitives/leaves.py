@@ -96,6 +96,9 @@ DEFAULT_SETTINGS: dict[str, float] = {
     "side_pitch_rad": 0.35,  # a side grasp's approach dips this much below horizontal
     "side_back_m": 0.003,  # ... and closes at least this far short of the object's axis
     "pour_lead_m": 0.02,  # a pour's mouth stops this far short of the target's centre
+    # ... and further by the contents' flight: they leave a container tipped past 90° at
+    # about this speed along the pour (beads in the MuJoCo twin: 0.4-0.45 m/s)
+    "pour_exit_speed_mps": 0.4,
     "pour_clearance_m": 0.05,  # a tilted container's lowest point above the target's top
 }
 
@@ -1002,6 +1005,8 @@ class PlaceAt(PrimitiveLeaf):
     }
     OUTPUT_PORTS: ClassVar = {}
     VERB: ClassVar = "placing"
+    #: into a container: at the spot its solid contents leave free (SceneGraph.spot_in)
+    BESIDE_CONTENTS: ClassVar = True
 
     def _clearance(self) -> float:
         value = self.port("clearance_m")
@@ -1038,6 +1043,9 @@ class PlaceAt(PrimitiveLeaf):
             else:
                 node = self.scene.object(target)
                 xy = node.pose.pos_m[:2]
+                if node.is_container and self.BESIDE_CONTENTS:
+                    # beside what already stands in it (its centre when nothing does)
+                    xy = self.scene.spot_in(target, held) or xy
                 surface_m = self.scene.top_z_m(target)
                 where = f"{'into' if node.is_container else 'on'} {target}"
         here = self.robot.ee_pose()
@@ -1088,6 +1096,7 @@ class MoveAbove(PlaceAt):
     }
     OUTPUT_PORTS: ClassVar = {}
     VERB: ClassVar = "holding"
+    BESIDE_CONTENTS: ClassVar = False
 
     def _clearance(self) -> float:
         return self.port("clearance_m")
@@ -1097,9 +1106,13 @@ class PourOver(PrimitiveLeaf):
     """Carries the held container to where tilting it by ``angle_rad`` about the pour axis
     (``Tilt(about="pour")``) brings its mouth over ``target``: ``pour_lead_m`` short of the
     target's centre in the direction the contents leave (poured at the centre, they fly to
-    the far wall and bounce out), the tilted container's lowest point ``pour_clearance_m``
-    above the target's top, higher while the hand would touch a neighbour. A container held
-    from the side keeps the hand's bearing relative to the robot's base."""
+    the far wall and bounce out), and further by how far they fly on while they fall to the
+    target's floor (``pour_exit_speed_mps`` times the fall time: a pour held high over a
+    small bowl otherwise throws them over its far rim), the mouth always over the target
+    (where the kinematic world tips the contents); the tilted container's lowest point
+    ``pour_clearance_m`` above the target's top, higher while the hand would touch a
+    neighbour. A container held from the side keeps the hand's bearing relative to the
+    robot's base."""
 
     INPUT_PORTS: ClassVar = {
         "target": PortInformation(str, description="the container to pour into"),
@@ -1177,11 +1190,20 @@ class PourOver(PrimitiveLeaf):
         mouth_t, rel_t = tilt @ mouth, tilt @ rel
         flow = (tilt @ up)[:2]
         flow = flow / max(float(np.linalg.norm(flow)), 1e-9)
-        # keep the tilted cup's centre inside the target (as the kinematic world pours)
-        k = float(np.linalg.norm((mouth_t - rel_t)[:2]))
         room = 0.8 * min(node.size_m[0], node.size_m[1]) / 2.0
-        lead = min(setting(self.ctx, "pour_lead_m"), room - k)
-        xy = np.asarray(node.pose.pos_m[:2]) - lead * flow - mouth_t[:2]
+        floor_m = node.pose.pos_m[2] - half_height_m(node)
+        centre = np.asarray(node.pose.pos_m[:2], dtype=float)
+
+        def hold_xy(tcp_z: float) -> np.ndarray:
+            # the contents leave the mouth moving along the flow and fly on while they
+            # fall to the target's floor: the mouth stops short of the centre by the lead
+            # and by that flight, but stays over the target (where the kinematic world
+            # pours)
+            fall_s = math.sqrt(2.0 * max(0.0, tcp_z + mouth_t[2] - floor_m) / 9.81)
+            flight = setting(self.ctx, "pour_exit_speed_mps") * fall_s
+            lead = max(0.0, min(setting(self.ctx, "pour_lead_m") + flight, room))
+            return centre - lead * flow - mouth_t[:2]
+
         cup_rot_t = tilt @ quat_to_matrix(cup_q)
         low_m = float(np.abs(cup_rot_t[2]) @ (np.asarray(cup.size_m) / 2.0))
         top_m = self.scene.top_z_m(node.id)
@@ -1193,6 +1215,7 @@ class PourOver(PrimitiveLeaf):
         margin = setting(ctx, "hand_margin_m")
         ok, gap = True, -math.inf
         for _ in range(5):  # higher while the arm would touch something
+            xy = hold_xy(z)
             pose = Pose((xy[0], xy[1], z), hold_q)
             swing = [pose, *(Pose(pose.pos_m, q) for q in turns_q)]
             ok, gap = assess(ctx, obstacles, exclude, swing, swing)

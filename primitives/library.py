@@ -122,7 +122,8 @@ def grasp(ctx: PrimitiveContext, x: str) -> Behaviour:
 
 
 def put(ctx: PrimitiveContext, x: str, y: str) -> Behaviour:
-    """Put the held x on y (or into y, when y is a container x fits in)."""
+    """Put the held x on y (or into y, when y is a container x fits in: beside what already
+    stands in it, see :meth:`SceneGraph.spot_in`)."""
     return _sequence(f"put({x}, {y})", place_leaves(ctx, y))
 
 
@@ -228,7 +229,7 @@ BUILTINS: tuple[dict, ...] = (
     dict(
         name="put", factory=put,
         params=[_X, Param("y", str, "where to put it")],
-        pre=["holding(x)", "clear(y) | container(y)"],
+        pre=["holding(x)", "clear(y) | container(y)", "room(x, y)"],
         post=["on(x, y) | in(x, y)", "hand_empty()"],
         phrases=["put the {x} on the {y}", "put the {x} in the {y}", "place the {x} on the {y}",
                  "set the {x} down on the {y}", "put the {x} into the {y}",

@@ -195,15 +195,26 @@ def test_step_spoiled_by_a_scene_change_is_replanned() -> None:
 
 
 def test_a_primitive_failing_without_a_scene_change_is_final() -> None:
-    scene = MockScene.standard()
-    scene.place("cup", in_="bowl")
-    ctx = make_ctx(scene)
-    node = plan("put", {"x": "box", "y": "bowl"}, ctx)  # the box lands on the cup in the bowl
+    # a primitive that ends without doing what it promises: its Verify fails with the scene
+    # as it was, every re-expansion plans the same, and the plan gives up with the reason
+    # (once the cup standing in the bowl made a put into the bowl land on the cup; the
+    # planner now takes the cup out first, see the room(x, y) tests)
+    from glance_say_bt.primitives import register_builtins
+    from glance_say_bt.registry import register_primitive
+
+    reg = PrimitiveRegistry()
+    register_builtins(reg)
+    register_primitive(
+        "wish", lambda ctx, x, y: py_trees.behaviours.Success(name="wish"),
+        [Param("x", str, "the object"), Param("y", str, "where")],
+        pre=["clear(y)"], post=["on(x, y)"], registry=reg,
+    )
+    ctx = make_ctx(MockScene.standard())
+    node = plan("wish", {"x": "box", "y": "plate"}, ctx, reg)
     run(ctx, node)
     assert node.status == Status.FAILURE
     assert node.feedback_message == (
-        "put box on bowl failed: after put box on bowl: on(box, bowl) | in(box, bowl) "
-        "does not hold"
+        "wish(box, plate) failed: after wish(box, plate): on(box, plate) does not hold"
     )
 
 
@@ -341,3 +352,27 @@ def test_designer_primitive_registers_and_runs_through_the_planner() -> None:
     assert actions(node) == ["relocate(box)", "stir(cup)"]
     assert_on(ctx.scene, "box", "table")
     assert_clear(ctx.scene, "cup")
+
+
+def test_a_cup_standing_in_the_bowl_is_taken_out_before_a_block_goes_in() -> None:
+    """put(block, bowl) with a cup filling the bowl: room(block, bowl) is achieved by
+    moving the cup out (S4 cup_in_bowl), not by dropping the block into the cup."""
+    ctx = make_ctx(MockScene.cup_in_bowl())
+    node = plan("put", {"x": "block", "y": "bowl"}, ctx)
+    assert explain(node) == "move cup to a free spot; pick up block; put block on bowl"
+    run(ctx, node)
+    assert node.status == Status.SUCCESS, node.feedback_message
+    assert actions(node) == ["relocate(cup)", "pick(block)", "put(block, bowl)"]
+    assert_in(ctx.scene, "block", "bowl")
+    assert_on(ctx.scene, "cup", "table")
+
+
+def test_a_held_object_is_set_down_to_empty_a_container_first() -> None:
+    ctx = make_ctx(MockScene.cup_in_bowl())
+    hold(ctx, "block")
+    node = plan("put", {"x": "block", "y": "bowl"}, ctx)
+    run(ctx, node)
+    assert node.status == Status.SUCCESS, node.feedback_message
+    assert actions(node) == ["put_down(block)", "relocate(cup)", "pick(block)",
+                             "put(block, bowl)"]
+    assert_in(ctx.scene, "block", "bowl")

@@ -11,6 +11,7 @@ from py_trees.common import Status
 
 import glance_say_bt.primitives  # noqa: F401  (registers the built-ins)
 from glance_say_bt.primitives import leaves
+from glance_say_bt.primitives.library import grasp_leaves
 from glance_say_bt.registry import DEFAULT_REGISTRY, PrimitiveContext
 from glance_say_bt.robot.backend import GoalStatus
 from glance_say_bt.robot.kinematic import KinematicRobot
@@ -343,3 +344,31 @@ def test_a_leaf_object_made_for_tests_is_graspable() -> None:
     scene = MockScene.table(make_object("mine", "block", 0.5, 0.1))
     ctx = make_ctx(scene)
     assert run_primitive(ctx, "pick", x="mine").status == Status.SUCCESS
+
+
+def test_a_pour_held_higher_stops_further_short_but_still_over_the_target() -> None:
+    """The contents fly on along the pour while they fall (S4 random_nested_pour, held
+    high beside a bottle, threw beads over a small bowl's far rim): the higher the hold,
+    the further short of the centre the mouth stops, never beyond the target's opening,
+    where the kinematic world tips them in."""
+    def hold(clearance_m: float, speed_mps: float = 0.1) -> tuple[np.ndarray, PrimitiveContext]:
+        scene = MockScene.cup_under_box()
+        scene.place("box", on="table", pose=scene.free_spot("box", scene.object("box").size_m))
+        ctx = PrimitiveContext(robot=KinematicRobot(scene), scene=scene, clock=FakeClock(),
+                               settings={"pour_clearance_m": clearance_m,
+                                         "pour_exit_speed_mps": speed_mps})
+        run(ctx, py_trees.composites.Sequence("pick and hold", memory=True, children=[
+            *grasp_leaves(ctx, "cup", grasp="side"),
+            leaves.Lift(height_m=0.1, ctx=ctx), leaves.PourOver(target="bowl", ctx=ctx),
+            leaves.Tilt(angle_rad=2.0, about="pour", ctx=ctx)]))
+        cup = scene.object("cup")
+        mouth = np.asarray(cup.pose.apply((0.0, 0.0, cup.size_m[2] / 2.0))[:2])
+        return mouth - np.asarray(scene.object("bowl").pose.pos_m[:2]), ctx
+
+    low, _ = hold(0.05)
+    high, _ = hold(0.25)
+    assert np.linalg.norm(high) > np.linalg.norm(low) + 0.005
+    fast, ctx = hold(0.25, speed_mps=2.0)  # would fly far: the mouth stays over the bowl
+    room = 0.8 * min(ctx.scene.object("bowl").size_m[:2]) / 2.0
+    assert np.linalg.norm(fast) == pytest.approx(room, abs=1e-3)
+    assert sorted(ctx.scene.contents("bowl")) == ["bead_1", "bead_2", "bead_3"]

@@ -134,3 +134,19 @@ def test_generated_conditions_round_trip(parts: list) -> None:
     assert str(cond) == text
     assert parse_condition(str(cond)) == cond
     assert len(cond.literals()) == len(parts)
+
+
+def test_room_in_a_container_counts_solid_contents_not_beads() -> None:
+    """put's room(x, y): a bowl a cup fills has no room for a block beside the cup (the
+    planner takes the cup out first); an empty bowl, a bowl of beads and a non-container
+    have room."""
+    room = parse_condition("room(x, y)")
+    full = MockScene.cup_in_bowl()
+    assert not room.bind({"x": "block", "y": "bowl"}).holds(full)
+    assert room.bind({"x": "cup", "y": "bowl"}).holds(full)  # itself is no obstacle
+    assert room.bind({"x": "block", "y": "table"}).holds(full)  # a support
+    full.place("cup", on="table", pose=full.object("cup").pose.with_pos((0.5, 0.2, 0.05)))
+    assert room.bind({"x": "block", "y": "bowl"}).holds(full)
+    beads = MockScene.cup_under_box()  # three beads in the cup
+    assert room.bind({"x": "box", "y": "bowl"}).holds(beads)
+    assert str(parse_condition("room(x, 'bowl')")) == "room(x, 'bowl')"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import math
@@ -547,3 +548,29 @@ def test_tall_objects_also_get_a_side_grasp() -> None:
     assert side.pos_m[2] == pytest.approx(0.125)
     assert math.dist(side.pos_m[:2], (0.5, 0.5)) == pytest.approx(0.03 + 0.1)
     assert len(default_pregrasps(_obj("cup", 0, 0, 0.05, (0.08, 0.08, 0.1)))) == 1
+
+
+def test_spot_in_a_container_keeps_off_what_stands_in_it() -> None:
+    """SceneGraph.spot_in: the centre of an empty opening; beside a small object when the
+    opening is wide enough (finger room kept); None when a cup fills the bowl."""
+    from glance_say_bt.testing import MockScene
+    from glance_say_bt.testing.scenes import make_object
+
+    scene = MockScene.cup_in_bowl()
+    assert scene.spot_in("bowl", "block") is None
+    scene.remove_object("cup")
+    assert scene.spot_in("bowl", "block") == pytest.approx((0.50, -0.10))
+    bowl = scene.object("bowl")
+    floor = bowl.pose.pos_m[2] - bowl.size_m[2] / 2.0
+    scene.add_object(make_object("bead_1", "bead", 0.50, -0.10, base_z_m=floor), in_="bowl")
+    assert scene.spot_in("bowl", "block") == pytest.approx((0.50, -0.10))  # beads are loose
+    small = make_object("small", "block", 0.50, -0.10, base_z_m=floor)
+    scene.add_object(dataclasses.replace(small, size_m=(0.02, 0.02, 0.02)), in_="bowl")
+    pebble = make_object("pebble", "block", 0.30, 0.20)
+    scene.add_object(dataclasses.replace(pebble, size_m=(0.02, 0.02, 0.02)), on="table")
+    r = math.hypot(0.01, 0.01)
+    spot = scene.spot_in("bowl", "pebble", margin_m=0.01)
+    assert spot is not None
+    off = (abs(spot[0] - 0.50), abs(spot[1] + 0.10))
+    assert math.hypot(max(off[0] - 0.01, 0.0), max(off[1] - 0.01, 0.0)) >= r + 0.01 - 1e-9
+    assert math.hypot(*off) <= 0.075 - r + 1e-9

@@ -85,11 +85,29 @@ def test_packaged_scenes_settle_where_the_file_puts_them(name: str) -> None:
         assert pose.distance_m(obj.pose) < 0.003, obj.id
         assert pose.angle_to_rad(obj.pose) < math.radians(1.0), obj.id
     relations = world.relations()
-    assert relations == spec.intended_relations()
+    intended = _covers_read(spec)
+    assert relations == intended
     graph = world.scene_graph()
     graph.check()
-    for obj_id, (kind, parent) in spec.intended_relations().items():
+    for obj_id, (kind, parent) in intended.items():
         assert graph.relation_of(obj_id) == (kind, parent)
+
+
+def _covers_read(spec) -> dict:
+    """The file's relations, but a lid standing over an object in its hollow rests on it
+    (as the world reads it: what it hides is not clear); the file says it stands on the
+    table."""
+    out = spec.intended_relations()
+    for cover in spec.objects:
+        inner = cover.cls.cover_inner_m
+        if inner is None:
+            continue
+        for o in spec.objects:
+            local = cover.pose.inverse().compose(o.pose).pos_m
+            if o is not cover and abs(local[0]) <= inner[0] and abs(local[1]) <= inner[1] \
+                    and o.cls.size_m[2] <= inner[2]:
+                out[cover.id] = ("on", o.id)
+    return out
 
 
 @pytest.mark.parametrize("name", ["tabletop", "random_stacks", "random_nested"])
@@ -267,3 +285,23 @@ def test_relations_read_from_the_boxes_match_the_physics_at_rest(name: str) -> N
         o.id: physics.relation_of(o.id) for o in physics.objects()}
     with pytest.raises(ValueError, match="relations_from"):
         world.scene_graph(relations_from="telepathy")
+
+
+def test_a_lid_over_a_block_rests_on_it_so_the_block_is_not_clear() -> None:
+    """The 'covered' scene: the lid's walls stand on the table, but it hides the red block
+    in its hollow, so it reads as on the block (a pick of the block must lift it first);
+    held, or lifted clear of the block, it no longer covers it."""
+    world = _fresh("covered", 0.5)
+    rel = world.relations()
+    assert rel["lid"] == ("on", "red_block") and rel["red_block"] == ("on", "table")
+    graph = world.scene_graph()
+    assert not graph.is_clear("red_block") and graph.above("red_block") == ["lid"]
+    assert world.scene_graph(held="lid").is_clear("red_block")
+    start = world.body_pose("lid")
+    world.set_object_pose("lid", start.translated((0.0, 0.15, 0.0)), carry=False)
+    world.settle(0.3)  # now over the green block
+    assert world.relations()["lid"] == ("on", "green_block")
+    world.set_object_pose("lid", start.translated((0.0, -0.075, 0.0)), carry=False)
+    world.settle(0.3)  # over nothing
+    assert world.relations()["lid"] == ("on", "table")
+    assert world.scene_graph().is_clear("red_block")

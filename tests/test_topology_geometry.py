@@ -70,3 +70,18 @@ def test_relations_from_geometry_match_the_physics_on_stacked_and_nested_scenes(
     exact = result["cells"]["0 mm"]
     assert exact["objects"] > 20 and exact["accuracy"] == 1.0, exact["mistakes"]
     assert (tmp_path / "topology.png").stat().st_size > 0
+
+
+def test_a_box_enclosing_another_covers_it() -> None:
+    """An upturned lid's box around a block's (solid boxes cannot nest): the lid reads as
+    on the block, so the block is not clear; an open container's contents stay in it."""
+    import dataclasses
+
+    block = make_object("block", "block", 0.50, 0.0)
+    lid = dataclasses.replace(make_object("lid", "box", 0.50, 0.0), label="lid",
+                              size_m=(0.08, 0.08, 0.07))
+    other = make_object("other", "block", 0.50, 0.2)
+    rel = relations_from_geometry([block, lid, other], MockScene.standard().supports())
+    assert rel["lid"] == ("on", "block") and rel["block"] == ("on", "table")
+    assert rel["other"] == ("on", "table")
+    assert scene_relations(MockScene.cup_in_bowl())["bowl"] == ("on", "table")

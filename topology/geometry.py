@@ -9,6 +9,8 @@ contacts, so relations are read the way a person reads a photo of the table:
 * ``on(x, y)`` when the footprints overlap and ``x``'s bottom rests within a contact gap of
   ``y``'s top (the highest such ``y``); ``on(x, table)`` when the bottom rests on a
   support's top; otherwise no relation (held, falling, or floating in a bad detection).
+* ``on(x, y)`` also when ``x``'s box encloses ``y``'s (an upturned lid over a block: solid
+  boxes cannot nest), so what ``x`` hides is not clear.
 
 Footprints are convex polygons of the eight box corners projected down, so tilted and
 lying objects are handled; overlaps use convex clipping (Sutherland–Hodgman).
@@ -145,7 +147,33 @@ def relations_from_geometry(
         contents = {k for k, rel in inside.items() if rel == ("in", box.id)}
         others = [b for b in boxes if b.id not in contents]
         out[box.id] = inside[box.id] or _resting(box, others, supports, contact_gap_m)
+    for box in boxes:
+        hidden = _covered(box, boxes, out, contact_gap_m)
+        if hidden is not None:
+            out[box.id] = ("on", hidden)
     return out
+
+
+def _covered(cover: Box, boxes: Sequence[Box], rel: Mapping[str, Relation], gap_m: float
+             ) -> str | None:
+    """The tallest object whose box lies inside ``cover``'s (an upturned lid over a block:
+    solid boxes cannot nest, so ``cover`` is hollow and hides it), if any; ``cover`` then
+    rests over it, so it is not clear."""
+    if cover.is_container:
+        return None  # what lies in an open container is in it, not under it
+    best: tuple[float, str] | None = None
+    for b in boxes:
+        area = b.area_m2
+        if b.id == cover.id or area <= 0.0 or area >= cover.area_m2 or rel.get(b.id) in (
+                ("on", cover.id), ("in", cover.id)):
+            continue
+        if not (cover.bottom_m - gap_m <= b.bottom_m and b.top_m <= cover.top_m):
+            continue
+        if overlap_m2(b.footprint, cover.footprint) / area < IN_ENCLOSED:
+            continue
+        if best is None or b.top_m > best[0]:
+            best = (b.top_m, b.id)
+    return None if best is None else best[1]
 
 
 def _inside(box: Box, boxes: Sequence[Box], rims: Mapping[str, np.ndarray]) -> Relation:

@@ -14,7 +14,9 @@ Grammar (``|`` binds loosest; ``not`` applies to one atom)::
                | "'" TEXT "'"    a constant object or support id (also '"' quotes)
 
 Predicates (arity): ``on`` (2), ``in`` (2), ``holding`` (1), ``hand_empty`` (0),
-``clear`` (1), ``container`` (1), ``graspable`` (1), ``upright`` (1). ``holding`` and
+``clear`` (1), ``container`` (1), ``graspable`` (1), ``upright`` (1), ``room`` (2:
+``room(x, y)``, y is no container or its opening has a spot for x clear of the solid things
+already standing in it, see :meth:`SceneGraph.spot_in`). ``holding`` and
 ``hand_empty`` read the scene graph's gripper (``scene.held()``), so a condition is judged
 from the scene alone.
 
@@ -46,6 +48,7 @@ PREDICATES: dict[str, int] = {
     "container": 1,
     "graspable": 1,
     "upright": 1,
+    "room": 2,
 }
 
 #: predicates that are properties of an object itself, not of the scene's current state
@@ -162,6 +165,11 @@ class Atom(Condition):
             if any(sup.id == ids[0] for sup in scene.supports()):
                 return True
             return scene.is_clear(ids[0])
+        if p == "room":
+            box = _object_or_none(scene, ids[1])
+            if box is None or not box.is_container or ids[0] == ids[1]:
+                return True
+            return scene.spot_in(ids[1], ids[0]) is not None
         obj = _object_or_none(scene, ids[0])
         if p == "container":
             return obj is not None and obj.is_container

@@ -27,6 +27,10 @@ RelationKind = Literal["on", "in", "held"]
 # "support" or "gripper") and, except the gripper, ``data`` (the frozen SceneObject / Support);
 # every edge (child -> parent) has ``relation`` ("on", "in" or "held").
 CONTAINER_WALL_M = 0.005  # floor thickness of a container: what lies in it rests this high
+#: what lies in a container smaller than this (beads) is loose, no obstacle to a set-down
+SOLID_MIN_SIZE_M = 0.02
+#: room a set-down into a container keeps from what already stands in it: the open fingers
+ROOM_MARGIN_M = 0.02
 SCHEMA_VERSION = 1
 _RELATIONS = ("on", "in", "held")
 
@@ -506,6 +510,45 @@ class SceneGraph:
     def is_clear(self, node_id: str) -> bool:
         """Nothing is ``on`` it (a container's contents do not count)."""
         return not self.on_top_of(node_id)
+
+    def spot_in(self, container_id: str, obj_id: str, *, margin_m: float = ROOM_MARGIN_M,
+                step_m: float = 0.005) -> tuple[float, float] | None:
+        """Where in ``container_id``'s opening ``obj_id`` can be set down: the (x, y) nearest
+        the opening's centre at which ``obj_id``'s footprint (its circumscribed circle, so
+        any yaw) lies inside the opening and keeps ``margin_m`` (the fingers that let it go)
+        from every solid object already in the container; beads are loose contents and do
+        not count. ``None`` when there is no such spot (take something out first)."""
+        box = self._require_object(container_id)
+        obj = self._require_object(obj_id)
+        centre = np.asarray(box.pose.pos_m[:2], dtype=float)
+        radius = min(box.size_m[0], box.size_m[1]) / 2.0 - CONTAINER_WALL_M
+        r_obj = math.hypot(obj.size_m[0], obj.size_m[1]) / 2.0
+        reach = radius - r_obj
+        if reach < -1e-9:
+            return None
+        solid = [self.object(c) for c in self.contents(container_id)
+                 if c != obj_id and max(self.object(c).size_m) >= SOLID_MIN_SIZE_M]
+        if not solid:
+            return (float(centre[0]), float(centre[1]))
+        n = max(0, math.floor(reach / step_m + 1e-9))
+        ks = np.arange(-n, n + 1) * step_m
+        gx, gy = np.meshgrid(ks, ks, indexing="ij")
+        pts = np.column_stack([gx.ravel(), gy.ravel()])
+        pts = pts[np.hypot(pts[:, 0], pts[:, 1]) <= reach + 1e-9] + centre
+        ok = np.ones(len(pts), dtype=bool)
+        for o in solid:
+            c, sn = math.cos(_yaw_of(o.pose)), math.sin(_yaw_of(o.pose))
+            d = pts - np.asarray(o.pose.pos_m[:2])
+            local = np.abs(np.column_stack([c * d[:, 0] + sn * d[:, 1],
+                                            -sn * d[:, 0] + c * d[:, 1]]))
+            half = np.asarray(o.size_m[:2]) / 2.0
+            out = np.maximum(local - half, 0.0)
+            ok &= np.hypot(out[:, 0], out[:, 1]) >= r_obj + margin_m - 1e-9
+        if not ok.any():
+            return None
+        pts = pts[ok]
+        best = int(np.argmin(np.hypot(*(pts - centre).T)))
+        return (float(pts[best, 0]), float(pts[best, 1]))
 
     def held(self) -> str | None:
         """The object in the gripper, if any."""

@@ -12,14 +12,15 @@ Shape of every expanded action (the standard PA-BT pattern)::
         └── Verify(<postconditions>)
 
 Achievers, in order: for ``clear(y)`` the objects on ``y`` are moved to the free spot nearest
-to them (``relocate``); for ``hand_empty()`` the held object is set down at a free spot
-(``put_down``); for ``not on(x, y)`` / ``not in(x, y)`` ``x`` is relocated; then every
-registered primitive whose postcondition unifies with the condition and binds all of its
-required parameters (``holding(x)`` → ``pick(x)``, ``on(x, y)`` → ``put(x, y)``, a designer's
-own primitives alike). Preconditions are expanded hand-first: ``hand_empty()`` before the
-rest, ``holding(..)`` last, so clearing never needs a hand that the plan already filled. The
-expansion simulates each step's effects on a belief over the scene, so later steps are
-planned against the state the earlier ones leave.
+to them (``relocate``); for ``room(x, y)`` the solid things standing in container ``y`` are
+taken out the same way (a block cannot go into a bowl a cup fills); for ``hand_empty()`` the
+held object is set down at a free spot (``put_down``); for ``not on(x, y)`` / ``not in(x, y)``
+``x`` is relocated; then every registered primitive whose postcondition unifies with the
+condition and binds all of its required parameters (``holding(x)`` → ``pick(x)``, ``on(x, y)``
+→ ``put(x, y)``, a designer's own primitives alike). Preconditions are expanded hand-first:
+``hand_empty()`` before the rest, ``holding(..)`` last, so clearing never needs a hand that the
+plan already filled. The expansion simulates each step's effects on a belief over the scene, so
+later steps are planned against the state the earlier ones leave.
 
 Safe points and re-expansion: the plan is expanded on ``initialise()``. Each primitive starts
 behind a *gate*; when ``ctx.scene.version`` has moved since the last expansion, the gate
@@ -64,7 +65,7 @@ from glance_say_bt.topology.relations import (
     bind_all,
     parse_conditions,
 )
-from glance_say_bt.topology.scene_graph import SceneGraph
+from glance_say_bt.topology.scene_graph import SOLID_MIN_SIZE_M, SceneGraph
 
 Behaviour = py_trees.behaviour.Behaviour
 
@@ -192,6 +193,17 @@ class _Belief:
             self.facts[_atom(other, ids[0], ids[1])] = False
             if p == "on":
                 self.facts[_atom("clear", ids[1])] = False
+
+    def contents(self, box: str) -> list[str]:
+        """What is in ``box`` once the steps planned so far are done."""
+        out = [o for o in self.scene.contents(box) if self.facts.get(_atom("in", o, box), True)
+               and self.held != o]
+        out += [
+            a.arg_ids[0]
+            for a, v in self.facts.items()
+            if v and a.predicate == "in" and a.arg_ids[1] == box and a.arg_ids[0] not in out
+        ]
+        return out
 
     def _parent(self, obj_id: str) -> str | None:
         for a, v in self.facts.items():
@@ -595,6 +607,12 @@ class _Expander:
             held = self.belief.held
             out.append(lambda ex, d, s: ex.action(
                 _PUT_DOWN, {"x": held}, depth=d, stack=s, because=str(lit)))
+        elif p == "room" and not lit.negated:
+            obj, box = atom.arg_ids
+            inside = sorted(c for c in self.belief.contents(box) if c != obj
+                            and max(scene.object(c).size_m) >= SOLID_MIN_SIZE_M)
+            if inside:
+                out.append(lambda ex, d, s: ex.empty_out(inside, box, d, s))
         elif p in ("on", "in") and lit.negated and scene.has(atom.arg_ids[0]):
             obj = atom.arg_ids[0]
             out.append(lambda ex, d, s: ex.action(
@@ -607,6 +625,22 @@ class _Expander:
             out.append(lambda ex, d, s, spec=spec, params=params: ex.action(
                 spec, params, depth=d, stack=s, because=str(lit)))
         return out
+
+    def empty_out(
+        self, inside: list[str], box: str, depth: int, stack: tuple[Literal, ...]
+    ) -> Behaviour:
+        """Take the solid things out of container ``box`` (to free spots beside it) so
+        that what is to go in finds room."""
+        moves = [
+            self.action(_RELOCATE, {"x": obj}, depth=depth, stack=stack,
+                        because=f"room in {box}")
+            for obj in inside
+        ]
+        for obj in inside:
+            self.belief.facts[_atom("in", obj, box)] = False
+        if len(moves) == 1:
+            return moves[0]
+        return py_trees.composites.Sequence(name=f"empty {box}", memory=True, children=moves)
 
     def clear_all(
         self, tops: list[str], target: str, depth: int, stack: tuple[Literal, ...]

@@ -26,6 +26,8 @@ import numpy as np
 
 from glance_say_bt.dialogue.matcher import MatcherBase, PrimitiveChoice
 from glance_say_bt.dialogue.roles import (
+    LANDMARK_JOINERS,
+    LANDMARK_WORDS,
     PLACE_DEICTICS,
     Lexicon,
     Mention,
@@ -138,7 +140,12 @@ def mask_objects(words: Sequence[str], mentions: Sequence[Mention]) -> str:
             out.append(words[i])
             i += 1
             continue
-        if m.label or m.colour or m.unknown:
+        if m.is_landmark:
+            # "pick up the X under the lid" is "pick up the X": the landmark only says
+            # which X, it is no part of the verb's frame
+            while out and out[-1] in LANDMARK_WORDS | LANDMARK_JOINERS:
+                out.pop()
+        elif m.label or m.colour or m.unknown:
             out += ["the", PLACEHOLDERS[min(n, len(PLACEHOLDERS) - 1)]]
             n += 1
         elif m.deictic in PLACE_DEICTICS:

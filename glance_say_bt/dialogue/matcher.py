@@ -346,7 +346,7 @@ class MatcherBase:
         new_mentions = [
             # the answer names the missing slot whatever preposition it uses
             replace(m, relation=None) for m in find_mentions(toks, lexicon, self.verbs())
-            if m.relation != "from"
+            if m.relation != "from" and not m.is_landmark
         ]
         if not new_mentions:
             return replace(previous, question=previous.question)

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from glance_say_bt.dialogue.grid_refs import attach_places, narrow
 from glance_say_bt.dialogue.history import IntentSnapshot
 from glance_say_bt.dialogue.io import Utterance
 from glance_say_bt.registry import PrimitiveSpec
@@ -41,6 +42,17 @@ DESTINATION_WORDS: dict[str, str] = {
     "over": "on", "atop": "on",
 }
 SOURCE_WORDS = frozenset({"from", "off", "out", "of"})  # never object nouns
+#: words after which a mention is a landmark that picks out the object named before it
+#: ("the red block under the lid"): neither acted on nor where anything goes
+LANDMARK_WORDS = frozenset({"under", "underneath", "beneath", "below"})
+#: words that may join an object to its landmark ("the block hidden under the lid",
+#: "the block covered by the lid", "the block that is under the lid")
+LANDMARK_JOINERS = frozenset(
+    {"hidden", "covered", "that", "which", "is", "lies", "lying", "sits", "sitting",
+     "stands", "standing", "by"}
+)
+#: the relation of a landmark mention (see :attr:`Mention.is_landmark`)
+UNDER = "under"
 #: words that are never object nouns, so "the left one" or "the other" is not an unknown
 #: object (directions, ordinals, quantities, and the pronoun "one")
 NOT_NOUNS = frozenset(
@@ -155,12 +167,22 @@ class Mention:
     colour: str | None = None
     deictic: str | None = None
     unknown: str | None = None  # a noun nothing in the scene is called
-    relation: str | None = None  # "in", "on", "next to", "to" (a destination), "from"
+    relation: str | None = None  # "in", "on", "next to", "to" (a destination), "from",
+    # "under" (a landmark: "the block under the lid")
     support: bool = False  # names a support (the table), not an object
+    #: where it stands, said in words ("in the third row", "on my left"): places for
+    #: :func:`glance_say_bt.dialogue.grid_refs.narrow`; the span covers those words
+    where: tuple[tuple[str, int], ...] = ()
 
     @property
     def is_destination(self) -> bool:
-        return self.relation is not None and self.relation != "from"
+        return self.relation is not None and self.relation not in ("from", UNDER)
+
+    @property
+    def is_landmark(self) -> bool:
+        """Names what the mention before it lies under ("the block under *the lid*"): it
+        only tells which object is meant, it fills no parameter."""
+        return self.relation == UNDER
 
     @property
     def spoken(self) -> str:
@@ -172,7 +194,8 @@ def find_mentions(
 ) -> list[Mention]:
     """Object mentions in word order. ``not_nouns`` adds words (the verbs) that must never
     be read as an unknown object after a determiner."""
-    skip = NOT_NOUNS | frozenset(not_nouns) | frozenset(DESTINATION_WORDS) | SOURCE_WORDS
+    skip = (NOT_NOUNS | frozenset(not_nouns) | frozenset(DESTINATION_WORDS) | SOURCE_WORDS
+            | LANDMARK_WORDS)
     words = [t.text for t in toks]
     out: list[Mention] = []
     i = 0
@@ -199,6 +222,10 @@ def find_mentions(
                                relation=_relation(words, start)))
             i = max(end, i + 1)
             continue
+        if (w == "that" and out and out[-1].index + len(out[-1].words) == i
+                and i + 1 < len(words) and words[i + 1] in LANDMARK_JOINERS | LANDMARK_WORDS):
+            i += 1  # "the block that is under the lid": a relative pronoun, no pointing
+            continue
         if w in DEICTIC_WORDS:
             # "that one", "this thing": the pointing word is the head
             end = i + 1
@@ -220,6 +247,20 @@ def find_mentions(
             i = k + 1
             continue
         i += 1
+    return attach_places(out, words, _relation)  # "the block in the third row"
+
+
+def landmarks_of(mentions: Sequence[Mention]) -> dict[int, Mention]:
+    """Each landmark mention ("the lid" in "the red block under the lid") by the index of
+    the mention it qualifies: the nearest one before it that is no landmark itself."""
+    out: dict[int, Mention] = {}
+    head: Mention | None = None
+    for m in mentions:
+        if m.is_landmark:
+            if head is not None and head.index not in out:
+                out[head.index] = m
+        else:
+            head = m
     return out
 
 
@@ -243,6 +284,8 @@ def _relation(words: Sequence[str], start: int) -> str | None:
     if i < 0:
         return None
     w = words[i]
+    if w in LANDMARK_WORDS or (w == "by" and i >= 1 and words[i - 1] in ("covered", "hidden")):
+        return UNDER
     if w in ("from", "off"):
         return "from"
     if w in DESTINATION_WORDS:
@@ -275,6 +318,7 @@ class SlotFiller:
 
     def __init__(self, scene: SceneGraph, lexicon: Lexicon, intent: IntentSnapshot) -> None:
         self.scene, self.lexicon, self.intent = scene, lexicon, intent
+        self._landmarks: dict[int, Mention] = {}  # head mention's index -> its landmark
 
     def name_of(self, obj_id: str, among: Sequence[str] = ()) -> str:
         """How the robot names an object to the user: its label; with look-alikes in the
@@ -329,7 +373,8 @@ class SlotFiller:
         for an answer to a question, which names what the robot asked about)."""
         slots = object_slots(spec)
         out = SlotFill(params=dict(given or {}))
-        usable = [m for m in mentions if m.relation != "from"]
+        self._landmarks = landmarks_of(mentions)
+        usable = [m for m in mentions if m.relation != "from" and not m.is_landmark]
         sources = [m for m in usable if not m.is_destination]
         dests = [m for m in usable if m.is_destination]
         assignment: dict[str, Mention] = {}
@@ -377,7 +422,9 @@ class SlotFiller:
             if slot not in out.params and slot not in out.missing:
                 out.missing.append(slot)
         out.missing = [s for s in slots if s in out.missing]  # parameter order
-        out.params.update(quantities(spec, [t.text for t in toks]))
+        placed = {i for m in mentions if m.where for i in range(m.index, m.index + len(m.words))}
+        # "row 2" says which object, not how far
+        out.params.update(quantities(spec, [t.text for i, t in enumerate(toks) if i not in placed]))
         required = {p.name for p in spec.params if p.required}
         out.missing = [s for s in out.missing if s in required]
         if out.missing and out.question is None:
@@ -388,8 +435,25 @@ class SlotFiller:
         return out
 
     def _glanced(self, t_s: float | None, exclude: set[Any]) -> str | None:
+        """The best-ranked glanced object at ``t_s`` but ``exclude`` and what rides in or on
+        the held object (the beads in a cup in the hand are looked at with the cup, but
+        are never where it goes)."""
         snap = self.intent.at(t_s)
-        return next((k for k in snap.ranked if k not in exclude and self.scene.has(k)), None)
+        riding = self._riding()
+        return next((k for k in snap.ranked
+                     if k not in exclude and k not in riding and self.scene.has(k)), None)
+
+    def _riding(self) -> set[str]:
+        held = self.scene.held()
+        out: set[str] = set()
+        todo = [held] if held is not None and self.scene.has(held) else []
+        while todo:
+            node = todo.pop()
+            for child in (*self.scene.on_top_of(node), *self.scene.contents(node)):
+                if child not in out:
+                    out.add(child)
+                    todo.append(child)
+        return out
 
     def _resolve(
         self,
@@ -417,6 +481,13 @@ class SlotFiller:
         if not ids:
             return None, f"I don't see a {said or 'thing like that'} here. Which one do you mean?"
         ids = [i for i in ids if i not in taken] or ids
+        landmark = self._landmarks.get(m.index)
+        marks: set[str] = set()
+        if landmark is not None:
+            marks = set(self._candidates(landmark))
+            # "the block under the lid": the block the lid (or what lies on it) covers
+            ids = [i for i in ids if marks & set(self.scene.above(i))] or ids
+        ids = narrow(ids, m.where, self.lexicon.pos_xy_m)  # "the block in the third row"
         snap = self.intent.at(m.t_s)
         glanced = [k for k in snap.ranked if k in ids]
         if len(ids) == 1:
@@ -427,7 +498,7 @@ class SlotFiller:
             options = " or ".join(self.name_of(i, ids) for i in ids[:3])
             return None, f"Which {m.label or 'one'} do you mean, {options}?"
         best = snap.best
-        named_elsewhere = {
+        named_elsewhere = marks | {
             i for other in assignment.values() if other is not m for i in self._candidates(other)
         }
         if (

@@ -422,7 +422,8 @@ class KinematicRobot:
         if self._poured or not contents:
             return
         self._poured = True
-        xy = np.asarray(obj.pose.pos_m[:2])
+        # the contents fall from the mouth (the container's top face, tipped over)
+        xy = np.asarray(obj.pose.apply((0.0, 0.0, obj.size_m[2] / 2.0))[:2])
         exclude = self._carried(obj.id)
         target: str | None = None
         best_top = -math.inf

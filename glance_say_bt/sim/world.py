@@ -20,6 +20,9 @@ are read each time from contacts and geometry:
   supports, so a block standing among spilled beads is still on the table. With no such
   contact (a dropped object in flight, an object resting on a bead pile), the highest
   surface under its centre within 2 cm; else no relation (fallen to the floor, in the air).
+* ``on`` over a hidden object: an upturned cover (a lid) standing over a smaller object
+  in its hollow is ``on`` that object, though its walls bear its weight on the table: what
+  it hides is not clear until the cover is lifted off.
 * ``held``: as the caller says (the robot backend decides what the gripper holds); what is
   in or on the held object keeps its relation to it.
 """
@@ -197,6 +200,8 @@ class SimWorld:
         self._is_bead = np.array([c is None for c in self._classes], dtype=bool)
         self._containers = [i for i, c in enumerate(self._classes)
                             if c is not None and c.cavity is not None]
+        self._covers = [i for i, c in enumerate(self._classes)
+                        if c is not None and c.cover_inner_m is not None]
         # body id -> node index (>= 0), _TABLE, or _OTHER
         self._body_node = np.full(m.nbody, _OTHER, dtype=int)
         self._body_node[self._bodies] = np.arange(len(self._nodes))
@@ -377,6 +382,34 @@ class SimWorld:
                 out.append(None)
             else:
                 out.append(self._fallback(i, pos, half_w, bottom, top))
+        for c, under in self._covered(pos, rot, half_w, top, held_i).items():
+            out[c] = ("on", under)
+        return out
+
+    def _covered(self, pos: np.ndarray, rot: np.ndarray, half_w: np.ndarray,
+                 top: np.ndarray, held_i: int) -> dict[int, int]:
+        """Cover (an upturned lid, upright, not held) -> the tallest object hidden in its
+        hollow: the cover rests over it, so that object is not clear (a pick must lift the
+        cover first) although the cover's walls bear its weight on the table."""
+        out: dict[int, int] = {}
+        for c in self._covers:
+            if c == held_i or rot[c, 2, 2] < math.cos(math.radians(20.0)):
+                continue
+            inner = self._classes[c].cover_inner_m  # type: ignore[union-attr]
+            assert inner is not None
+            floor_z = pos[c, 2] - half_w[c, 2]
+            best: tuple[float, int] | None = None
+            for i in range(len(self._nodes)):
+                if i in (c, held_i) or self._is_bead[i]:
+                    continue
+                local = rot[c].T @ (pos[i] - pos[c])
+                if (abs(local[0]) > inner[0] or abs(local[1]) > inner[1]
+                        or top[i] > floor_z + inner[2] + 0.002 or top[i] < floor_z):
+                    continue
+                if best is None or top[i] > best[0]:
+                    best = (float(top[i]), i)
+            if best is not None:
+                out[c] = best[1]
         return out
 
     def _fallback(self, i: int, pos: np.ndarray, half_w: np.ndarray, bottom: np.ndarray,

@@ -1,0 +1,473 @@
+"""Interaction baselines around speech and gaze: FAM-HRI, GlanceGaze, and ours without gaze.
+
+Each is a :class:`~glance_say_bt.trees.frontends.FrontEnd` over the same planner, primitives
+and robot as ours (:func:`~glance_say_bt.trees.dialogue.confirmation_subtree`), reusing its
+leaves, so a comparison measures the interaction, not the machinery:
+
+- :class:`FamHriFrontEnd` (``fam_hri``): gaze-window intent + speech; the robot waits for
+  the fused target, then acts without asking.
+- :class:`GlanceGazeFrontEnd` (``glance_gaze``): dwell selection; the action is inferred
+  from the scene by stated rules, no speech.
+- :class:`WithoutGazeFrontEnd` (``without_gaze``): ours with speech alone (the modality
+  ablation "w/o gaze"); objects are named, look-alikes by where they stand
+  (:mod:`glance_say_bt.dialogue.grid_refs`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+import py_trees
+from py_trees.common import Access, Status
+
+from glance_say_bt.dialogue.matcher import CommandMatch
+from glance_say_bt.intent.geometry import Ellipse
+from glance_say_bt.trees import keys
+from glance_say_bt.trees.arm import GoHome, SetDownHeld
+from glance_say_bt.trees.dialogue import (
+    ChooseCandidates,
+    Clarify,
+    CommandIsComplete,
+    ExecuteCommand,
+    HearCommand,
+    OfferCandidate,
+    ResetIntent,
+    SayLine,
+    SetOutcome,
+    confirmation_subtree,
+)
+from glance_say_bt.trees.frontends import (
+    BUTTON_PREFIX,
+    DwellSelect,
+    FrontEnd,
+    StepGoal,
+    UserView,
+)
+from glance_say_bt.trees.sensing import read
+
+if TYPE_CHECKING:
+    from glance_say_bt.clock import Clock
+    from glance_say_bt.registry import PrimitiveContext, PrimitiveRegistry
+    from glance_say_bt.topology.scene_graph import SceneGraph
+
+SELECTED = "/frontend/selected"  # str | None: the object a dwell selected (GlanceGaze)
+
+FUSION_LATENCY_S = 1.5
+"""FAM-HRI's assumed fusion latency: the time from the end of the command to a determined
+target. FAM-HRI fuses gaze and speech with a foundation model (a cloud LLM); none runs
+offline, so this stands for its inference time (an assumption, stated, not measured)."""
+
+GLANCE_DWELL_S = 1.0  # GlanceGaze's fixation selection: a 1 s dwell selects
+
+#: labels of objects with a flat top something can be put on (GlanceGaze's "support" rule)
+SUPPORT_LABELS = frozenset({"plate", "block", "box", "lid", "table"})
+
+
+def _leaf_bb(leaf: py_trees.behaviour.Behaviour, reads: tuple[str, ...],
+             writes: tuple[str, ...]) -> Any:
+    bb = leaf.attach_blackboard_client(leaf.name)
+    for key in reads:
+        bb.register_key(key, access=Access.READ)
+    for key in writes:
+        bb.register_key(key, access=Access.WRITE)
+    return bb
+
+
+class FusionDelay(py_trees.behaviour.Behaviour):
+    """Waits ``latency_s`` after the command (the fusion of gaze and speech), the arm still.
+
+    RUNNING until then (haltable at any tick: nothing to undo); SUCCESS after."""
+
+    def __init__(self, clock: Clock, latency_s: float, name: str = "FuseGazeAndSpeech"):
+        super().__init__(name)
+        if not latency_s >= 0:
+            raise ValueError(f"latency_s must be >= 0, got {latency_s!r}")
+        self.clock, self.latency_s = clock, float(latency_s)
+        self._until = 0.0
+
+    def initialise(self) -> None:
+        self._until = self.clock.now_s() + self.latency_s
+        self.feedback_message = f"fusing gaze and speech ({self.latency_s:g} s)"
+
+    def update(self) -> Status:
+        if self.clock.now_s() + 1e-9 >= self._until:
+            self.feedback_message = "target determined"
+            return Status.SUCCESS
+        return Status.RUNNING
+
+
+def _give_up(ctx: PrimitiveContext, dialogue: Any, outcome: str, line: str,
+             prefix: str) -> py_trees.behaviour.Behaviour:
+    """As ours after a decline: keep the reason a leaf set (else ``outcome``), say ``line``,
+    set down what is held, go home, reset intent."""
+    seq = py_trees.composites.Sequence(f"{prefix}GiveUp", memory=True)
+    seq.add_children([
+        SetOutcome(outcome, only_if_unset=True, name=f"{prefix}Outcome"),
+        SayLine(dialogue, line, name=f"{prefix}SayGiveUp"),
+        SetDownHeld(ctx, name=f"{prefix}SetDown"),
+        GoHome(ctx, name=f"{prefix}HomeAfterGiveUp"),
+        ResetIntent(f"{prefix}ResetAfterGiveUp"),
+    ])
+    return seq
+
+
+class FamHriFrontEnd(FrontEnd):
+    """FAM-HRI style: intent from the distribution of gaze over a window, speech for the
+    action; no shared control, no confirmation.
+
+    Models FAM-HRI (foundation-model-assisted multimodal HRI: gaze and speech fused by a
+    foundation model to find the target, then the robot acts): the intent estimator is
+    :class:`~glance_say_bt.intent.baselines.DistributionIntent` (the robust cluster of the
+    last 4 gaze samples, 0.4 s at the tracker's 10 Hz); the command is read by the same
+    matcher as ours (a deictic word takes the intent at the word's time). Then the robot
+    waits ``fusion_latency_s`` (default :data:`FUSION_LATENCY_S` = 1.5 s, assumed: no
+    foundation model runs offline) with the arm at home — it moves only once the target is
+    determined — and executes the best candidate (the command's object) at once, no "Shall
+    I …?", then goes home. An unclear command gets our clarifying question (at most 2).
+    Timing: dwell none; latency ``fusion_latency_s`` after the command is heard;
+    ``command_latency_s`` says it for a runner that counts it into the command duration.
+    The user: as ours (glance at the object, say the command, eyes to the destination
+    halfway through it).
+    """
+
+    name = "fam_hri"
+    label = "FAM-HRI"
+    shared_control = "off"
+
+    def __init__(self, fusion_latency_s: float = FUSION_LATENCY_S) -> None:
+        if not fusion_latency_s >= 0:
+            raise ValueError(f"fusion_latency_s must be >= 0, got {fusion_latency_s!r}")
+        self.fusion_latency_s = float(fusion_latency_s)
+
+    @property
+    def command_latency_s(self) -> float:
+        """From the command heard to the target determined (the fusion latency)."""
+        return self.fusion_latency_s
+
+    def estimator(self) -> Any:
+        from glance_say_bt.intent.baselines import DistributionIntent
+
+        return DistributionIntent()
+
+    def interaction(self, ctx, registry, matcher, dialogue, clock, shared_control):  # type: ignore[no-untyped-def]
+        """HearCommand → (clarify) → fuse → best candidate → execute → home; no shared
+        control whatever mode is passed (the robot waits for the determined target)."""
+        understood = py_trees.composites.Selector("FamUnderstood", memory=True)
+        understood.add_children(
+            [CommandIsComplete("FamCommandIsComplete"), Clarify(matcher, ctx, dialogue)]
+        )
+        attempt = py_trees.composites.Sequence("FamAttempt", memory=True)
+        attempt.add_children([
+            understood,
+            FusionDelay(clock, self.fusion_latency_s),
+            ChooseCandidates(ctx, dialogue, registry=registry),
+            OfferCandidate(0, name="FamBestCandidate"),
+            ExecuteCommand(ctx, registry, dialogue),
+            GoHome(ctx, name="FamHomeAfterTask"),
+            ResetIntent("FamResetAfterTask"),
+        ])
+        handle = py_trees.composites.Selector("FamHandleCommand", memory=True)
+        handle.add_children([
+            attempt,
+            _give_up(ctx, dialogue, "failed", "OK. Going home; tell me again.", "Fam"),
+        ])
+        interaction = py_trees.composites.Sequence("FamHriInteraction", memory=True)
+        interaction.add_children([HearCommand(matcher, ctx), handle])
+        return interaction
+
+
+def _object(scene: SceneGraph, obj: str) -> Any:
+    """The scene object ``obj`` (``None`` for a support such as the table, or unknown)."""
+    if not scene.has(obj) or any(s.id == obj for s in scene.supports()):
+        return None
+    return scene.object(obj)
+
+
+COVER_TOLERANCE_M = 0.005  # an upper object this much short of covering still hides
+
+
+def hidden(scene: SceneGraph, obj: str) -> bool:
+    """Whether something resting on ``obj`` covers its whole footprint (the lid over a
+    block, a box lying on a cup): the user cannot see it, so cannot dwell on it. Footprints
+    are the ellipses inscribed in the boxes, in each one's yaw."""
+    found = _object(scene, obj)
+    if found is None:
+        return False
+    import math
+
+    x0, y0 = found.pose.pos_m[0], found.pose.pos_m[1]
+    a0, b0, yaw0 = found.size_m[0] / 2.0, found.size_m[1] / 2.0, found.pose.yaw_rad
+    rim = [(x0 + a0 * math.cos(t) * math.cos(yaw0) - b0 * math.sin(t) * math.sin(yaw0),
+            y0 + a0 * math.cos(t) * math.sin(yaw0) + b0 * math.sin(t) * math.cos(yaw0))
+           for t in (k * math.pi / 8.0 for k in range(16))]
+    for upper_id in scene.on_top_of(obj):
+        upper = _object(scene, upper_id)
+        if upper is None:
+            continue
+        ux, uy, uyaw = upper.pose.pos_m[0], upper.pose.pos_m[1], upper.pose.yaw_rad
+        ha = upper.size_m[0] / 2.0 + COVER_TOLERANCE_M
+        hb = upper.size_m[1] / 2.0 + COVER_TOLERANCE_M
+        c, s = math.cos(-uyaw), math.sin(-uyaw)
+        if all(abs(c * (px - ux) - s * (py - uy)) <= ha and abs(s * (px - ux) + c * (py - uy)) <= hb
+               for px, py in rim):
+            return True
+    return False
+
+
+def _pourable(scene: SceneGraph, obj: str) -> bool:
+    """A container with beads in it (what "pour" can empty)."""
+    found = _object(scene, obj)
+    if found is None or not found.is_container:
+        return False
+    return any(c.startswith("bead") or (_object(scene, c) is not None
+                                        and scene.object(c).label == "bead")
+               for c in scene.contents(obj))
+
+
+def _is_support(scene: SceneGraph, obj: str) -> bool:
+    if any(s.id == obj for s in scene.supports()):
+        return True
+    found = _object(scene, obj)
+    return found is not None and found.label in SUPPORT_LABELS
+
+
+def infer_action(scene: SceneGraph, selected: str, holding: str | None
+                 ) -> tuple[str, dict[str, str]] | str:
+    """GlanceGaze's rules: the primitive and its objects the scene context implies for a
+    dwell on ``selected``, or why none does.
+
+    - hand empty: pick ``selected`` (if graspable);
+    - holding X, ``selected`` a container: pour X into it when X is a container with beads
+      in it, else put X in it;
+    - holding X, ``selected`` a support (table, plate, block, box, lid top): put X on it;
+    - anything else: nothing is inferred (a swap, a hidden object: not expressible).
+    """
+    found = _object(scene, selected)
+    if holding is None:
+        if found is not None and found.graspable:
+            return "pick", {"x": selected}
+        return f"nothing to do with the {_label(scene, selected)} (cannot be picked)"
+    if found is not None and found.is_container:
+        if _pourable(scene, holding):
+            return "pour", {"x": holding, "y": selected}
+        return "put", {"x": holding, "y": selected}
+    if _is_support(scene, selected):
+        return "put", {"x": holding, "y": selected}
+    return f"nothing to do with the {_label(scene, selected)} while holding the " \
+           f"{_label(scene, holding)}"
+
+
+def _label(scene: SceneGraph, obj: str) -> str:
+    found = _object(scene, obj)
+    if found is not None:
+        return str(found.label)
+    return next((s.label for s in scene.supports() if s.id == obj), obj)
+
+
+class InferAction(py_trees.behaviour.Behaviour):
+    """Turns the dwell-selected object into a command by :func:`infer_action` (no speech).
+
+    Starts a new interaction (OUTCOME cleared); SUCCESS with COMMAND set, or FAILURE with
+    OUTCOME ``"not inferred: ..."`` when no rule applies."""
+
+    def __init__(self, ctx: PrimitiveContext, registry: PrimitiveRegistry,
+                 name: str = "InferAction"):
+        super().__init__(name)
+        self.ctx, self.registry = ctx, registry
+        self.bb = _leaf_bb(self, (SELECTED,), (keys.COMMAND, keys.OUTCOME, keys.CANDIDATE))
+
+    def update(self) -> Status:
+        selected = read(self.bb, SELECTED)
+        self.bb.set(keys.OUTCOME, "")
+        scene = self.ctx.scene
+        if selected is None:
+            self.bb.set(keys.OUTCOME, "no target")
+            self.feedback_message = "nothing selected"
+            return Status.FAILURE
+        inferred = infer_action(scene, selected, scene.held())
+        if isinstance(inferred, str):
+            self.bb.set(keys.OUTCOME, f"not inferred: {inferred}")
+            self.feedback_message = inferred
+            return Status.FAILURE
+        primitive, params = inferred
+        match = CommandMatch("command", f"(dwell on {selected})", primitive=primitive,
+                             params=params, score=1.0, phrase=self._phrase(primitive, params))
+        self.bb.set(keys.COMMAND, match)
+        self.bb.set(keys.CANDIDATE, params.get("x"))
+        self.feedback_message = f"inferred {match.describe(scene)}"
+        return Status.SUCCESS
+
+    def _phrase(self, primitive: str, params: Mapping[str, str]) -> str | None:
+        if primitive not in self.registry:
+            return None
+        phrases = list(self.registry.get(primitive).phrases)
+        if primitive == "put":
+            found = _object(self.ctx.scene, params["y"])
+            into = found is not None and found.is_container
+            phrases.sort(key=lambda p: (" in " in p) != into)
+        return next((p for p in phrases
+                     if all(f"{{{k}}}" in p for k in params)), None)
+
+
+class GlanceGazeFrontEnd(FrontEnd):
+    """GlanceGaze style: fixation selection, the action inferred from the scene, no speech.
+
+    Models GlanceGaze-type interfaces (a glance selects, a model infers the action from the
+    scene; here no vision-language model runs offline, so the inference is the stated rules
+    of :func:`infer_action`): a :class:`~glance_say_bt.trees.frontends.DwellSelect` over
+    the objects in view (not the held one), ``dwell_s`` = 1.0 s (blinks up to 0.2 s
+    tolerated), then the inferred primitive runs at once (no confirmation; the selection is
+    the feedback), then home. No shared control, no speech. The intent estimator behind the
+    tree's intent keys is :class:`~glance_say_bt.intent.baselines.FixationIntent` with the
+    same 1 s dwell (10 samples at 10 Hz); the selection itself is the dwell leaf's.
+
+    What the rules cannot say is not expressible: a swap (one interaction is played, a
+    pick of the first object, and the judge fails the step), a hidden target (the user
+    selects what they can see, the lid, which is picked instead), a put on the table (the
+    table has no outline in the ego view to dwell on). ``interactions_needed``: pick 1;
+    put or pour 2 with the hand empty (select the object, which is picked, then the
+    destination), 1 when the object is already held; swap 1 (see above). A pour while
+    holding the cup runs as the planner plans it (set the cup down, pick it, pour).
+    The user: looks at what they glance at for the step; once holding the step's object,
+    at its destination.
+    """
+
+    name = "glance_gaze"
+    label = "GlanceGaze"
+    uses_speech = False
+    shared_control = "off"
+
+    def __init__(self, dwell_s: float = GLANCE_DWELL_S) -> None:
+        if not dwell_s > 0:
+            raise ValueError(f"dwell_s must be > 0, got {dwell_s!r}")
+        self.dwell_s = float(dwell_s)
+
+    def estimator(self) -> Any:
+        from glance_say_bt.intent.baselines import FixationIntent
+
+        return FixationIntent(n_dwell=max(1, round(self.dwell_s * 10)))
+
+    def utterance(self, goal: StepGoal) -> str | None:
+        return None
+
+    def user_gaze(self, view: UserView) -> str | None:
+        glance = view.goal.glance or view.goal.objects
+        if view.holding is not None and view.goal.destination is not None:
+            return view.goal.destination  # holding (what they selected): where it goes
+        return glance[0]
+
+    def interactions_needed(self, goal: StepGoal, holding: str | None) -> int:
+        if goal.action in ("put", "pour") and holding != goal.target:
+            return 2
+        return 1
+
+    def interaction(self, ctx, registry, matcher, dialogue, clock, shared_control):  # type: ignore[no-untyped-def]
+        """DwellSelect → infer the action → execute → home (else: say why, home)."""
+        scene = ctx.scene
+
+        def options(seen: Mapping[str, Ellipse]) -> Mapping[str, Ellipse]:
+            held = scene.held()
+            return {k: e for k, e in seen.items()
+                    if k != held and not k.startswith(BUTTON_PREFIX)
+                    and _object(scene, k) is not None and scene.object(k).label != "bead"
+                    and not hidden(scene, k)}
+
+        select = DwellSelect(clock, options, SELECTED, dwell_s=self.dwell_s, prompt="object",
+                             awaits_command=True, name="GlanceSelect")
+        attempt = py_trees.composites.Sequence("GlanceAttempt", memory=True)
+        attempt.add_children([
+            InferAction(ctx, registry),
+            ExecuteCommand(ctx, registry, dialogue),
+            GoHome(ctx, name="GlanceHomeAfterTask"),
+            ResetIntent("GlanceResetAfterTask"),
+        ])
+        handle = py_trees.composites.Selector("GlanceHandle", memory=True)
+        handle.add_children([
+            attempt,
+            _give_up(ctx, dialogue, "failed", "OK. Going home; look at what you want.",
+                     "Glance"),
+        ])
+        interaction = py_trees.composites.Sequence("GlanceGazeInteraction", memory=True)
+        interaction.add_children([select, handle])
+        return interaction
+
+
+class WithoutGazeFrontEnd(FrontEnd):
+    """Ours without gaze (the paper's modality ablation "w/o gaze"): the same dialogue,
+    confirmation and planner, but the user gives no gaze, so every object is named.
+
+    The tree is :func:`~glance_say_bt.trees.dialogue.confirmation_subtree` in shared-control
+    mode ``discrete``: no motion before the command (there is no intent to drift toward),
+    and after it the arm commits to the offered object as ours does, so only the modality
+    differs from ours. (Mode ``off`` hovers over the offered object instead; for a put the
+    offered object is the held one, and the hover raised the arm so that the place's IK
+    failed at seed 1 on two S3 tasks that ours and FAM-HRI complete.) Sticky-glance runs on
+    an empty gaze stream. The user says a reference
+    language alone resolves (:meth:`utterance`, :meth:`refer`): an object's label, its
+    colour where look-alikes differ in colour, else where it stands from the user's seat —
+    "the block in the third row, second column" in a grid, "the can on my left" — with
+    every deictic ("it", "that", "there") replaced by a name; the matcher reads the
+    position words with :mod:`glance_say_bt.dialogue.grid_refs` (rows from the user's side,
+    columns from the user's left). Timing: as ours without gaze (the user needs no look
+    before speaking; the simulated user's reaction time still precedes the speech).
+    """
+
+    name = "without_gaze"
+    label = "w/o gaze"
+    uses_gaze = False
+    shared_control = "discrete"
+
+    def __init__(self) -> None:
+        self._scene: SceneGraph | None = None
+
+    def interaction(self, ctx, registry, matcher, dialogue, clock, shared_control):  # type: ignore[no-untyped-def]
+        self._scene = ctx.scene  # to name objects as the user sees them (utterance)
+        return confirmation_subtree(ctx, registry, matcher, dialogue, clock,
+                                    shared_control=shared_control)
+
+    def user_gaze(self, view: UserView) -> str | None:
+        return None
+
+    def refer(self, obj_id: str) -> str:
+        """How the user names ``obj_id`` without pointing: "the cup", "the red block", "the
+        block in the first row, third column" (from the scene the tree acts on)."""
+        scene = self._scene
+        obj = _object(scene, obj_id) if scene is not None else None
+        if scene is None or obj is None:
+            support = next((s for s in scene.supports() if s.id == obj_id), None) \
+                if scene is not None else None
+            return f"the {support.label if support else obj_id.replace('_', ' ')}"
+        from glance_say_bt.dialogue.grid_refs import describe
+
+        label = obj.label.lower()
+        colour = (obj.attributes or {}).get("colour")
+        rivals = [o for o in scene.objects() if o.id != obj_id and o.label.lower() == label]
+        name = f"the {label}"
+        if rivals and isinstance(colour, str) and any(
+                (o.attributes or {}).get("colour") != colour for o in rivals):
+            name = f"the {colour} {label}"
+            rivals = [o for o in rivals if (o.attributes or {}).get("colour") == colour]
+        if rivals:
+            pos = {o.id: (float(o.pose.pos_m[0]), float(o.pose.pos_m[1]))
+                   for o in (obj, *rivals)}
+            where = describe(obj_id, list(pos), pos)
+            if where:
+                name = f"{name} {where}"
+        return name
+
+    def utterance(self, goal: StepGoal) -> str | None:
+        names = [self.refer(o) for o in goal.objects]
+        action = goal.action
+        if action == "pick":
+            verb = "grasp" if goal.say.lower().startswith("grasp") else "pick up"
+            return f"{verb} {names[0]}"
+        if action == "put" and len(names) > 1:
+            dest = _object(self._scene, goal.objects[1]) if self._scene is not None else None
+            into = dest is not None and dest.is_container
+            return f"put {names[0]} {'in' if into else 'on'} {names[1]}"
+        if action == "pour" and len(names) > 1:
+            return f"pour {names[0]} into {names[1]}"
+        if action == "swap" and len(names) > 1:
+            return f"swap {names[0]} and {names[1]}"
+        return " ".join([action, " and ".join(names)])
