@@ -37,8 +37,9 @@ from glance_say_bt.trees.shared_control import CommitToTarget, await_command
 HOVER_ABOVE_M = 0.15  # how far above an object's top the arm offers it
 
 
-class _DialogueLeaf(py_trees.behaviour.Behaviour):
-    """Shared blackboard access for the dialogue leaves."""
+class BlackboardLeaf(py_trees.behaviour.Behaviour):
+    """A leaf that declares its blackboard keys up front (``READS``, ``WRITES``), so the
+    blackboard view documents the data flow: the dialogue's and the front-ends' leaves."""
 
     READS: tuple[str, ...] = ()
     WRITES: tuple[str, ...] = ()
@@ -68,7 +69,7 @@ class _DialogueLeaf(py_trees.behaviour.Behaviour):
         return utterance
 
 
-class HearCommand(_DialogueLeaf):
+class HearCommand(BlackboardLeaf):
     """Waits for an utterance and matches it to a primitive with gaze filling the objects."""
 
     awaits_command = True  # the interaction's start: Session.waiting_for_command
@@ -93,7 +94,7 @@ class HearCommand(_DialogueLeaf):
         return Status.SUCCESS
 
 
-class CommandIsComplete(_DialogueLeaf):
+class CommandIsComplete(BlackboardLeaf):
     """SUCCESS when the command names a primitive with every parameter filled."""
 
     READS = (keys.COMMAND,)
@@ -107,7 +108,7 @@ class CommandIsComplete(_DialogueLeaf):
         return Status.FAILURE
 
 
-class Clarify(_DialogueLeaf):
+class Clarify(BlackboardLeaf):
     """Asks the matcher's question, waits for the answer and matches again with both.
 
     FAILURE (the robot says it did not understand) after ``max_questions`` questions.
@@ -164,7 +165,7 @@ class Clarify(_DialogueLeaf):
         return Status.RUNNING
 
 
-class ChooseCandidates(_DialogueLeaf):
+class ChooseCandidates(BlackboardLeaf):
     """Objects to offer, best first: the command's object, then the other intents by
     confidence, then the remaining objects by confidence. Objects that gaze brought in but
     the command cannot apply to (a plate for "pick it up": its primitive needs
@@ -223,7 +224,7 @@ class ChooseCandidates(_DialogueLeaf):
         return Status.SUCCESS
 
 
-class OfferCandidate(_DialogueLeaf):
+class OfferCandidate(BlackboardLeaf):
     """Picks candidate ``index`` (0 = best) as the object the arm offers."""
 
     READS = (keys.CANDIDATES, keys.COMMAND)
@@ -283,7 +284,7 @@ class HoverAbove(ArmGoalLeaf):
         return self.goal_outcome(f"above {self.target}", f"cannot reach above {self.target}")
 
 
-class AskConfirmation(_DialogueLeaf):
+class AskConfirmation(BlackboardLeaf):
     """Says the command with the offered object and waits for yes or no (timeout: no)."""
 
     READS = (keys.COMMAND,)
@@ -387,7 +388,7 @@ class ExecuteCommand(py_trees.composites.Sequence):
         return "the plan failed"
 
 
-class ResetIntent(_DialogueLeaf):
+class ResetIntent(BlackboardLeaf):
     """Clears sticky-glance so the next glance starts afresh."""
 
     WRITES = (keys.RESET_INTENT, keys.CANDIDATE, keys.COMMAND)
@@ -409,7 +410,7 @@ class SayLine(py_trees.behaviour.Behaviour):
         return Status.SUCCESS
 
 
-class SetOutcome(_DialogueLeaf):
+class SetOutcome(BlackboardLeaf):
     WRITES = (keys.OUTCOME,)
 
     def __init__(self, outcome: str, only_if_unset: bool = False, name: str | None = None):

@@ -38,6 +38,7 @@ from glance_say_bt.topology.relations import STATIC_PREDICATES, parse_conditions
 from glance_say_bt.trees import keys
 from glance_say_bt.trees.arm import ArmGoalLeaf, GoHome, SetDownHeld
 from glance_say_bt.trees.dialogue import (
+    BlackboardLeaf,
     ChooseCandidates,
     ExecuteCommand,
     OfferCandidate,
@@ -148,19 +149,7 @@ def make_command(
                         params, phrase=phrase)
 
 
-class _Leaf(py_trees.behaviour.Behaviour):
-    """Blackboard access declared up front, as the dialogue leaves do."""
-
-    READS: tuple[str, ...] = ()
-    WRITES: tuple[str, ...] = ()
-
-    def __init__(self, name: str) -> None:
-        super().__init__(name)
-        self.bb = self.attach_blackboard_client(name)
-        for key in self.READS:
-            self.bb.register_key(key, access=Access.READ)
-        for key in self.WRITES:
-            self.bb.register_key(key, access=Access.WRITE)
+_Leaf = BlackboardLeaf
 
 
 class BeginInteraction(_Leaf):
