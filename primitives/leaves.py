@@ -307,13 +307,17 @@ def assess(ctx: PrimitiveContext, obstacles: Obstacles, ignore: set[str],
     least gap to the others of the hand model along ``hand_poses`` and of the whole arm
     (where the robot can tell) at ``arm_poses``."""
     exact = getattr(ctx.robot, "pose_clearance_m", None) is not None
+    boxed = hand_poses
     if exact:  # the robot's check beats the boxes where it is made
         hand_poses = [p for p in hand_poses if not any(p is q for q in arm_poses)]
     gap = path_gap_m(obstacles, hand_poses)
     for pose in arm_poses:
         arm = arm_gap_m(ctx, pose, ignore, gripped)
         if arm is None:
-            return False, gap
+            # out of comfortable reach: rank it by the hand model along the whole way
+            # (without it every such choice ties and the first wins, though its hand
+            # would land on a neighbour)
+            return False, min(gap, path_gap_m(obstacles, boxed))
         gap = min(gap, arm)
     return True, gap
 
@@ -322,16 +326,23 @@ def roomiest(items: list[Any], assess_item: Any, margin_m: float) -> Any:
     """The first item whose ``assess_item(item) -> (reachable, gap)`` is reachable with a
     gap of at least ``margin_m``; else the reachable one with the widest gap; else the one
     with the widest gap."""
+    return roomiest_scored(items, assess_item, margin_m)[0]
+
+
+def roomiest_scored(items: list[Any], assess_item: Any, margin_m: float
+                    ) -> tuple[Any, bool, float]:
+    """:func:`roomiest`, with the chosen item's ``(reachable, gap)``."""
     best: tuple[bool, float, int] | None = None
     pick = items[0]
     for k, item in enumerate(items):
         ok, gap = assess_item(item)
         if ok and gap >= margin_m:
-            return item
+            return item, True, float(gap)
         key = (bool(ok), float(gap), -k)
         if best is None or key > best:
             best, pick = key, item
-    return pick
+    assert best is not None
+    return pick, best[0], best[1]
 
 
 def _turned(pose: Pose, yaw_rad: float, about_xy: Any) -> Pose:
@@ -494,18 +505,72 @@ def choose_grasp(scene: SceneGraph, obj: SceneObject, ctx: PrimitiveContext,
     """The first of :func:`grasp_choices` that the arm reaches comfortably and whose
     approach keeps the hand (the robot's whole-arm check where it has one) ``hand_margin_m``
     off every other object (see :func:`assess` and :func:`roomiest`)."""
+    return grasp_room(scene, obj, ctx, kind)[0]
+
+
+def _grasp_poses(ctx: PrimitiveContext, choice: GraspChoice) -> list[Pose]:
+    """Where the arm must be comfortable for a grasp: at it, at its pre-grasp and above
+    that (the hand comes down to the pre-grasp from there)."""
+    rise = (0.0, 0.0, setting(ctx, "approach_m"))
+    return [choice.grasp, choice.pregrasp, choice.pregrasp.translated(rise)]
+
+
+def grasp_room(scene: SceneGraph, obj: SceneObject, ctx: PrimitiveContext, kind: str = "any",
+               also_ignore: Any = ()) -> tuple[GraspChoice, bool, float]:
+    """:func:`choose_grasp`'s choice with whether the arm reaches it and its least gap to
+    the neighbours (negative: the hand or the arm would hit one), the objects of
+    ``also_ignore`` taken away (what would the grasp be with them moved?)."""
     choices = grasp_choices(obj, ctx, kind)
     if not choices:
         raise ValueError(f"{obj.id} offers no {kind} grasp")
-    ignore = carried(scene, obj.id)
+    ignore = carried(scene, obj.id) | set(also_ignore)
     obstacles = Obstacles(scene, ignore)
-    rise = (0.0, 0.0, setting(ctx, "approach_m"))
-    return roomiest(
+    return roomiest_scored(
         choices,
-        lambda c: assess(ctx, obstacles, ignore, c.path(),
-                         [c.grasp, c.pregrasp, c.pregrasp.translated(rise)], obj.id),
+        lambda c: assess(ctx, obstacles, ignore, c.path(), _grasp_poses(ctx, c), obj.id),
         setting(ctx, "hand_margin_m"),
     )
+
+
+#: neighbours farther than this (centre to centre) never stand in a grasp's way
+_BLOCKER_RANGE_M = 0.35
+
+
+def grasp_blockers(scene: SceneGraph, obj_id: str, ctx: PrimitiveContext, kind: str = "any",
+                   keep: Any = ()) -> list[str]:
+    """The neighbours to move out of the way before ``obj_id`` can be grasped (``kind``):
+    none while some grasp of it is reachable without the hand or the arm touching anything
+    (:func:`grasp_room`); else the nearest neighbour (or pair of the three nearest) whose
+    absence leaves such a grasp; none when moving them would not help either. ``keep``:
+    objects not to move (the other objects of the task). Only graspable objects that
+    stand on a fixed support, with nothing on them, are moved."""
+    obj = scene.object(obj_id)
+    _, ok, gap = grasp_room(scene, obj, ctx, kind)
+    if ok and gap >= 0.0:
+        return []
+    own = carried(scene, obj_id)
+    supports = {s.id for s in scene.supports()}
+    centre = np.asarray(obj.pose.pos_m[:2], dtype=float)
+
+    def off_m(o: SceneObject) -> float:
+        return float(np.linalg.norm(np.asarray(o.pose.pos_m[:2]) - centre))
+
+    movable = sorted(
+        (o for o in scene.objects()
+         if o.id not in own and o.id not in set(keep) and o.graspable
+         and max(o.size_m) >= _OBSTACLE_MIN_SIZE_M and scene.support_of(o.id) in supports
+         and not scene.on_top_of(o.id) and off_m(o) <= _BLOCKER_RANGE_M),
+        key=off_m,
+    )
+    tries = [[o.id] for o in movable]
+    near = [o.id for o in movable[:3]]
+    tries += [[a, b] for i, a in enumerate(near) for b in near[i + 1:]]
+    for ids in tries:
+        away = set().union(*(carried(scene, i) for i in ids))
+        _, ok, gap = grasp_room(scene, obj, ctx, kind, away)
+        if ok and gap >= 0.0:
+            return ids
+    return []
 
 
 def nearest_grasp(obj: SceneObject, ctx: PrimitiveContext, tcp: Pose,
@@ -592,6 +657,16 @@ def place_turns(obj: SceneObject, tcp: Pose, goal_xy: Any) -> list[float]:
         # the wrist turning as little as it can
         steps = tuple(math.radians(d) for d in (0, 45, -45, 90, -90, 135, -135, 180))
     return [math.atan2(math.sin(base + d), math.cos(base + d)) for d in steps]
+
+
+def _rise_first(here: Pose, transit_z: float, speed: float, what: str
+                ) -> list[tuple[Pose, float, str]]:
+    """A straight rise to ``transit_z`` where the TCP is lower: a carry that climbed while
+    it went would cross what stands on its way below the height it was raised for (a held
+    can swept a bottle over)."""
+    if here.pos_m[2] >= transit_z - 0.01:
+        return []
+    return [(here.with_pos((*here.pos_m[:2], transit_z)), speed, what)]
 
 
 class PrimitiveLeaf(PortsMixin, py_trees.behaviour.Behaviour):
@@ -1065,7 +1140,8 @@ class PlaceAt(PrimitiveLeaf):
         final = self._roomy_turn(obj, here, unturned, xy, others, transit_z)
         above = final.with_pos((final.pos_m[0], final.pos_m[1], transit_z))
         what = f"{self.VERB} {held} {where}"
-        return self._plan_moves([(above, self._speed(), what), (final, self._speed(True), what)])
+        return self._plan_moves([*_rise_first(here, transit_z, self._speed(), what),
+                                 (above, self._speed(), what), (final, self._speed(True), what)])
 
     def _roomy_turn(self, obj: SceneObject, here: Pose, final: Pose, centre_xy: Any,
                     exclude: set[str], transit_z: float) -> Pose:
@@ -1162,7 +1238,7 @@ class PourOver(PrimitiveLeaf):
 
         final, _, _, above = roomiest(holds, assess_hold, setting(ctx, "hand_margin_m"))
         what = f"holding {held} to pour into {target}"
-        moves = []
+        moves = _rise_first(here, above.pos_m[2], self._speed(), what)
         if above.pos_m[2] > final.pos_m[2] + 0.01:
             moves.append((above, self._speed(), what))
         moves.append((final, self._speed(), what))
@@ -1355,6 +1431,11 @@ class FindFreeSpot(PrimitiveLeaf):
         "obj": _OBJ,
         "near": PortInformation(str, description="node id to stay close to", default_value=""),
         "support": PortInformation(str, description="surface id", default_value=""),
+        "clear_of": PortInformation(str, description="an object whose grasp the spot must "
+                                    "leave room for", default_value=""),
+        "clear_grasp": PortInformation(str, description="that grasp: any|top|side, or all "
+                                       "(the best top and the best side grasp)",
+                                       default_value="any"),
     }
     OUTPUT_PORTS: ClassVar = {"spot": PortInformation(Pose, description="resting pose")}
 
@@ -1363,7 +1444,10 @@ class FindFreeSpot(PrimitiveLeaf):
         obj = self._object(obj_id)
         near = self.port("near") or obj_id
         support = self.port("support") or root_support(self.scene, near)
-        spot = self._roomy_spot(obj, near, support)
+        clear_of = self.port("clear_of")
+        if clear_of:
+            self._object(clear_of)
+        spot = self._roomy_spot(obj, near, support, clear_of, self.port("clear_grasp"))
         if spot is None:
             return no_free_spot_message(self.scene, obj, support)
         self._set_output("spot", spot)
@@ -1380,14 +1464,31 @@ class FindFreeSpot(PrimitiveLeaf):
     #: (the nearest free space may lie towards the robot's base, out of comfortable reach)
     RING_M: ClassVar = 0.14
 
-    def _roomy_spot(self, obj: SceneObject, near: str, support: str | None) -> Pose | None:
+    #: with ``clear_of``: rings this far around ``near`` too (out of the grasp's way may
+    #: be farther than beside it)
+    CLEAR_RINGS_M: ClassVar = (0.22, 0.30)
+
+    def _roomy_spot(self, obj: SceneObject, near: str, support: str | None,
+                    clear_of: str = "", clear_grasp: str = "any") -> Pose | None:
         """The free spot nearest to ``near`` where a top grasp of ``obj`` (the hand that
         sets it down or picks it up there) is comfortably reachable and keeps
-        ``hand_margin_m`` from the neighbours; the nearest free spot when none is."""
+        ``hand_margin_m`` from the neighbours, and, with ``clear_of``, where ``obj`` keeps
+        that margin from the hand on its way to the grasp ``clear_of`` will get with
+        ``obj`` gone (:func:`grasp_room`); the nearest free spot when none is."""
         ctx = self._require_ctx()
         ignore = carried(self.scene, obj.id)
         obstacles = Obstacles(self.scene, ignore)
         margin = setting(ctx, "hand_margin_m")
+        way: list[Pose] = []
+        if clear_of:
+            other = self.scene.object(clear_of)
+            kinds = ("top", "side") if clear_grasp == "all" else (clear_grasp,)
+            for kind in kinds:
+                if kind != clear_grasp and not grasp_choices(other, ctx, kind):
+                    continue  # "all": the grasps it offers
+                choice = grasp_room(self.scene, other, ctx, kind, ignore)[0]
+                way += [*choice.path(), *_grasp_poses(ctx, choice)]
+            alone = Obstacles(self.scene, {o.id for o in self.scene.objects()} - {obj.id})
         node = next((s for s in self.scene.supports() if s.id == near), None)
         centre = np.asarray((node or self.scene.object(near)).pose.pos_m[:2], dtype=float)
 
@@ -1395,10 +1496,22 @@ class FindFreeSpot(PrimitiveLeaf):
             return self.scene.free_spot(where, obj.size_m, support=support,
                                         yaw_rad=obj.pose.yaw_rad, clearance_m=clearance_m)
 
+        rise = (0.0, 0.0, setting(ctx, "approach_m"))
+
         def roomy(spot: Pose) -> bool:
+            # the hand that sets it down there comes down from above it (see PlaceAt): the
+            # arm must reach that transit comfortably too (near the robot's base the arm
+            # reaches the grasp only just, and folds up over its base higher up)
             there = dataclasses.replace(obj, pose=spot, pregrasp=())
+            if way:  # obj alone, moved to the spot, against the hand on clear_of's way
+                if alone.ids:
+                    alone.centres = np.array([(*spot.pos_m[:2], obj.pose.pos_m[2])])
+                    alone.rots = np.array([quat_to_matrix(spot.quat_xyzw)])
+                if path_gap_m(alone, way) < margin:
+                    return False
             for choice in grasp_choices(there, ctx, "top")[:4]:  # face-on and diagonal
-                ok, gap = assess(ctx, obstacles, ignore, [choice.grasp], [choice.grasp])
+                ok, gap = assess(ctx, obstacles, ignore, [choice.grasp],
+                                 [choice.grasp, choice.grasp.translated(rise)])
                 if ok and gap >= margin:
                     return True
             return False
@@ -1414,17 +1527,21 @@ class FindFreeSpot(PrimitiveLeaf):
                     return spot
                 tried.append(spot)
         ring = []
-        for k in range(8):
-            a = 2.0 * math.pi * k / 8
-            spot = spot_at(tuple(centre + self.RING_M * np.array([math.cos(a), math.sin(a)])),
-                           self.CLEARANCES_M[1])
-            if spot is not None and all(spot.distance_m(t) > 1e-3 for t in tried + ring):
-                ring.append(spot)
+        radii = (self.RING_M, *self.CLEAR_RINGS_M) if way else (self.RING_M,)
+        for radius in radii:
+            for k in range(8):
+                a = 2.0 * math.pi * k / 8
+                spot = spot_at(tuple(centre + radius * np.array([math.cos(a), math.sin(a)])),
+                               self.CLEARANCES_M[1])
+                if spot is not None and all(spot.distance_m(t) > 1e-3 for t in tried + ring):
+                    ring.append(spot)
+
         def off_m(p: Pose) -> float:
             return float(np.linalg.norm(np.asarray(p.pos_m[:2]) - centre))
 
         # still beside ``near``: at most a hand's width farther than the nearest spot
-        ring = sorted((p for p in ring if off_m(p) <= off_m(first) + 0.08), key=off_m)
+        # (out of a grasp's way: anywhere the rings reach)
+        ring = sorted((p for p in ring if way or off_m(p) <= off_m(first) + 0.08), key=off_m)
         return next((spot for spot in ring if roomy(spot)), first)
 
 

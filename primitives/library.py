@@ -95,17 +95,47 @@ def put_down(ctx: PrimitiveContext, x: str, near: str = "") -> Behaviour:
     return seq
 
 
-def relocate(ctx: PrimitiveContext, x: str) -> Behaviour:
+def relocate(ctx: PrimitiveContext, x: str, of: str = "") -> Behaviour:
     """Move x to the free spot nearest to it on the surface under its stack; the planner's
-    way to clear what x stands on."""
+    way to clear what x stands on. ``of``: the object x stood on, whose grasps (top and
+    side) the spot must leave room for (set down beside it, x would block the hand that
+    comes for it next)."""
     seq = _sequence(f"relocate({x})", [])
     spot = f"{{{_key_space(seq)}/spot}}"
     seq.add_children([
-        FindFreeSpot(obj=x, near=x, spot=spot, ctx=ctx),
+        FindFreeSpot(obj=x, near=x, clear_of=of, clear_grasp="all", spot=spot, ctx=ctx),
         *pick_leaves(ctx, x),
         *place_leaves(ctx, spot),
     ])
     return seq
+
+
+def make_room(ctx: PrimitiveContext, x: str, of: str, grasp: str = "any") -> Behaviour:
+    """Move x out of the way of the hand that is to grasp ``of`` (``grasp``: any, top, side)
+    to the free spot nearest to x where it leaves that grasp room (see ``FindFreeSpot``'s
+    ``clear_of``); the planner's way to reach an object its neighbours crowd."""
+    seq = _sequence(f"make_room({x}, {of})", [])
+    spot = f"{{{_key_space(seq)}/spot}}"
+    seq.add_children([
+        FindFreeSpot(obj=x, near=x, clear_of=of, clear_grasp=grasp, spot=spot, ctx=ctx),
+        *pick_leaves(ctx, x),
+        *place_leaves(ctx, spot),
+    ])
+    return seq
+
+
+#: what the built-ins grasp where it stands when they start, and how (``any``, ``top``,
+#: ``side``): the planner first moves the neighbours that leave the hand no room there
+#: (``grasp_blockers``). Swap's second object is grasped once the first has left.
+GRASPED: dict[str, tuple[tuple[str, str], ...]] = {
+    "pick": (("x", "any"),),
+    "grasp": (("x", "any"),),
+    "pour": (("x", "side"),),
+    "swap": (("a", "any"), ("b", "any")),
+    "push": (("x", "any"),),
+    "move": (("x", "any"),),
+    "rotate": (("x", "any"),),
+}
 
 
 # --- factories ------------------------------------------------------------------------------

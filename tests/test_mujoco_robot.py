@@ -230,6 +230,34 @@ def test_a_blocked_motion_fails_with_a_reason_instead_of_pushing_forever() -> No
     np.testing.assert_allclose(robot.joint_positions(), q, atol=2e-3)
 
 
+@pytest.mark.parametrize("short_of_goal, arrives", [(0.05, True), (0.2, False)])
+def test_a_goal_held_a_hair_off_counts_once_settled_and_farther_fails(
+        short_of_goal: float, arrives: bool) -> None:
+    """A hand touching what it reaches for stops a few mm short: that is arrival (within
+    settled_tol_m, 5 mm); a centimetre short is a failure that says how far."""
+    robot, model, data = make_robot(block=False)
+    robot.move_to(down(0.5, 0.0, 0.20))
+    assert run_goal(robot) is GoalStatus.SUCCEEDED
+    q2_goal = float(data.qpos[1])
+    robot.move_to(down(0.5, 0.0, 0.15))
+    assert run_goal(robot) is GoalStatus.SUCCEEDED
+    q2_start = float(data.qpos[1])
+    # joint 2 stops short of its goal by a share of the way (~3 mm, ~10 mm at the TCP)
+    jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "panda_joint2")
+    stop_at = q2_goal - short_of_goal * (q2_goal - q2_start)
+    model.jnt_range[jid] = sorted([stop_at, 2.0 * q2_start - q2_goal])
+    model.jnt_limited[jid] = 1
+    robot.move_to(down(0.5, 0.0, 0.20))
+    off_m = None
+    if arrives:
+        assert run_goal(robot) is GoalStatus.SUCCEEDED
+        off_m = robot.ee_pose().distance_m(down(0.5, 0.0, 0.20))
+        assert robot.pos_tol_m < off_m <= robot.settled_tol_m
+    else:
+        assert run_goal(robot) is GoalStatus.FAILED
+        assert "the arm stopped 10 mm" in robot.failure_reason()
+
+
 def test_move_velocity_moves_in_the_commanded_direction_and_stops_at_min_height() -> None:
     robot, _, _ = make_robot(block=False)
     robot.move_to(down(0.45, 0.1, 0.12))

@@ -70,7 +70,7 @@ def test_box_stacked_on_the_cup_is_moved_before_the_pick() -> None:
     assert explain(node) == "move box to a free spot; pick up cup"
     run(ctx, node)
     assert node.status == Status.SUCCESS, node.feedback_message
-    assert actions(node) == ["relocate(box)", "pick(cup)"]
+    assert actions(node) == ["relocate(box, cup)", "pick(cup)"]
     assert_held(ctx.scene, "cup")
     assert_on(ctx.scene, "box", "table")
 
@@ -81,7 +81,7 @@ def test_cup_under_box_pour_clears_the_cup_first() -> None:
     assert node.describe() == "move box to a free spot; pour cup into bowl"
     run(ctx, node)
     assert node.status == Status.SUCCESS, node.feedback_message
-    assert actions(node) == ["relocate(box)", "pour(cup, bowl)"]
+    assert actions(node) == ["relocate(box, cup)", "pour(cup, bowl)"]
     assert sorted(ctx.scene.contents("bowl")) == ["bead_1", "bead_2", "bead_3"]
     assert_on(ctx.scene, "cup", "table")
     assert_hand_empty(ctx.scene)
@@ -95,7 +95,7 @@ def test_blocked_destination_is_cleared_before_the_put() -> None:
     assert explain(node) == "move box to a free spot; pick up cup; put cup on plate"
     run(ctx, node)
     assert node.status == Status.SUCCESS, node.feedback_message
-    assert actions(node) == ["relocate(box)", "pick(cup)", "put(cup, plate)"]
+    assert actions(node) == ["relocate(box, plate)", "pick(cup)", "put(cup, plate)"]
     assert_on(scene, "cup", "plate")
     assert_on(scene, "box", "table")
 
@@ -135,7 +135,7 @@ def test_deep_stack_is_unstacked_top_first() -> None:
     assert explain(node) == "move block to a free spot; move box to a free spot; pick up cup"
     run(ctx, node, max_ticks=6000)
     assert node.status == Status.SUCCESS
-    assert actions(node) == ["relocate(block)", "relocate(box)", "pick(cup)"]
+    assert actions(node) == ["relocate(block, box)", "relocate(box, cup)", "pick(cup)"]
     assert_clear(ctx.scene, "box")
 
 
@@ -168,7 +168,7 @@ def test_object_moved_onto_the_target_mid_run_is_cleared() -> None:
     assert moved
     assert node.status == Status.SUCCESS, node.feedback_message
     assert actions(node) == [
-        "pick(cup)", "put_down(cup)", "relocate(block)", "pick(cup)", "put(cup, plate)"
+        "pick(cup)", "put_down(cup)", "relocate(block, plate)", "pick(cup)", "put(cup, plate)"
     ]
     assert_on(scene, "cup", "plate")
     assert_on(scene, "block", "table")
@@ -190,7 +190,7 @@ def test_step_spoiled_by_a_scene_change_is_replanned() -> None:
     run(ctx, node, on_tick=meddle)
     assert moved
     assert node.status == Status.SUCCESS, node.feedback_message
-    assert actions(node) == ["relocate(box)", "pick(cup)"]
+    assert actions(node) == ["relocate(box, cup)", "pick(cup)"]
     assert_held(scene, "cup")
 
 
@@ -349,7 +349,7 @@ def test_designer_primitive_registers_and_runs_through_the_planner() -> None:
     assert explain(node) == "move box to a free spot; stir cup"
     run(ctx, node)
     assert node.status == Status.SUCCESS, node.feedback_message
-    assert actions(node) == ["relocate(box)", "stir(cup)"]
+    assert actions(node) == ["relocate(box, cup)", "stir(cup)"]
     assert_on(ctx.scene, "box", "table")
     assert_clear(ctx.scene, "cup")
 

@@ -47,8 +47,8 @@ import py_trees
 from py_trees.common import Status
 
 import glance_say_bt.primitives  # noqa: F401  (registers the built-ins into DEFAULT_REGISTRY)
-from glance_say_bt.primitives.leaves import no_free_spot_message, root_support
-from glance_say_bt.primitives.library import put_down, relocate
+from glance_say_bt.primitives.leaves import grasp_blockers, no_free_spot_message, root_support
+from glance_say_bt.primitives.library import GRASPED, make_room, put_down, relocate
 from glance_say_bt.registry import (
     DEFAULT_REGISTRY,
     Param,
@@ -77,10 +77,21 @@ MAX_EXPANSIONS = 100
 _RELOCATE = PrimitiveSpec(
     name="relocate",
     factory=relocate,
-    params=(Param("x", str, "the object to move out of the way"),),
+    params=(Param("x", str, "the object to move out of the way"),
+            Param("of", str, "an object whose grasps the new spot must leave room for", "")),
     pre=("graspable(x)", "hand_empty()", "clear(x)"),
     post=("hand_empty()",),
-    description="move x to the nearest free spot",
+    description="move x to the nearest free spot (out of the way of the hand that grasps of)",
+)
+_MAKE_ROOM = PrimitiveSpec(
+    name="make_room",
+    factory=make_room,
+    params=(Param("x", str, "the object in the way"),
+            Param("of", str, "the object to be grasped"),
+            Param("grasp", str, "that grasp: any, top or side", "any")),
+    pre=("graspable(x)", "hand_empty()", "clear(x)"),
+    post=("hand_empty()",),
+    description="move x out of the way of the hand that grasps the other object",
 )
 _PUT_DOWN = PrimitiveSpec(
     name="put_down",
@@ -119,6 +130,8 @@ def step_text(spec: PrimitiveSpec, params: Mapping[str, Any]) -> str:
         return f"move {params['x']} to a free spot"
     if spec is _PUT_DOWN:
         return f"put {params['x']} down at a free spot"
+    if spec is _MAKE_ROOM:
+        return f"move {params['x']} out of the way of {params['of']}"
     if spec.phrases:
         try:
             text = spec.phrases[0].format(**{k: str(v) for k, v in params.items()})
@@ -505,6 +518,7 @@ class _Expander:
         children: list[Behaviour] = []
         for cond in pres:
             children.append(self.condition(cond, depth=depth, stack=stack, why=spec.name))
+        children += self.hand_room(spec, params, depth=depth, stack=stack)
         step = PlanStep(spec.name, dict(params), step_text(spec, params), because)
         self._check_room(spec, params)
         posts = self._bound(spec.post, params)
@@ -535,9 +549,45 @@ class _Expander:
         except KeyError:
             return False
 
+    def hand_room(self, spec: PrimitiveSpec, params: Mapping[str, Any], *, depth: int,
+                  stack: tuple[Literal, ...]) -> list[Behaviour]:
+        """Moves that give the hand room to grasp what ``spec`` grasps where it stands
+        (:data:`~glance_say_bt.primitives.library.GRASPED`): its neighbours that leave no
+        grasp reachable without touching them (``grasp_blockers``, judged on the scene as
+        it is now, by the robot's own whole-arm check where it has one), each moved out of
+        that grasp's way; none for the planner's own moves. The gate before the primitive
+        re-expands once they have moved, judging again."""
+        if spec.name not in GRASPED:
+            return []
+        try:
+            if self.registry.get(spec.name) is not spec or depth > self.max_depth:
+                return []
+        except KeyError:
+            return []
+        scene = self.ctx.scene
+        keep = {v for v in params.values() if isinstance(v, str) and scene.has(v)}
+        moves: list[Behaviour] = []
+        moved: set[str] = set()
+        for param, kind in GRASPED[spec.name]:
+            target = params.get(param)
+            if not isinstance(target, str) or not scene.has(target):
+                continue
+            if target == self.belief.held:
+                continue
+            try:
+                blockers = grasp_blockers(scene, target, self.ctx, kind, keep | moved)
+            except (KeyError, ValueError):
+                continue
+            for blocker in blockers:
+                moves.append(self.action(
+                    _MAKE_ROOM, {"x": blocker, "of": target, "grasp": kind},
+                    depth=depth + 1, stack=stack, because=f"room for the hand at {target}"))
+                moved.add(blocker)
+        return moves
+
     def _check_room(self, spec: PrimitiveSpec, params: Mapping[str, Any]) -> None:
         """Built-in set-downs need a free spot now; fail the plan early when there is none."""
-        if spec not in (_RELOCATE, _PUT_DOWN):
+        if spec not in (_RELOCATE, _PUT_DOWN, _MAKE_ROOM):
             return
         scene = self.ctx.scene
         obj = scene.object(params["x"])
@@ -646,7 +696,7 @@ class _Expander:
         self, tops: list[str], target: str, depth: int, stack: tuple[Literal, ...]
     ) -> Behaviour:
         moves = [
-            self.action(_RELOCATE, {"x": top}, depth=depth, stack=stack,
+            self.action(_RELOCATE, {"x": top, "of": target}, depth=depth, stack=stack,
                         because=f"clear({target})")
             for top in tops
         ]

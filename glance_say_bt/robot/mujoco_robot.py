@@ -123,6 +123,11 @@ class MujocoRobot:
     moves and velocity control (default: half the datasheet values); ``brake_limits`` bound
     :meth:`stop` (default: the datasheet). ``on_step`` runs at the end of every
     :meth:`step` (the world syncs its scene graph there). Time is ``t_s``.
+
+    A move arrives when the TCP is within ``pos_tol_m`` / ``angle_tol_rad`` of the goal
+    and the arm has stopped; if it is still off when its trajectory has been over for
+    ``settle_timeout_s``, it arrives if within ``settled_tol_m`` (the hand touching what it
+    reaches for, a finger on a cup's side, holds it a hair off) and fails otherwise.
     """
 
     def __init__(
@@ -145,6 +150,7 @@ class MujocoRobot:
         angle_tol_rad: float = 0.02,
         settle_speed_radps: float = 0.02,
         settle_timeout_s: float = 1.5,
+        settled_tol_m: float = 0.005,
         tracking_tol_rad: float = 0.1,
         gripper_settle_s: float = 0.05,
     ) -> None:
@@ -162,6 +168,7 @@ class MujocoRobot:
         self.angle_tol_rad = positive("angle_tol_rad", angle_tol_rad)
         self.settle_speed_radps = positive("settle_speed_radps", settle_speed_radps)
         self.settle_timeout_s = positive("settle_timeout_s", settle_timeout_s)
+        self.settled_tol_m = max(positive("settled_tol_m", settled_tol_m), self.pos_tol_m)
         self.tracking_tol_rad = positive("tracking_tol_rad", tracking_tol_rad)
         self.gripper_settle_s = positive("gripper_settle_s", gripper_settle_s)
         self.dt_s = float(model.opt.timestep)
@@ -776,6 +783,10 @@ class MujocoRobot:
             return
         if t - self._traj_end_s >= self.settle_timeout_s:
             self._mode = "hold"
+            if (dist <= self.settled_tol_m and angle <= self.angle_tol_rad
+                    and speed <= self.settle_speed_radps):
+                self._status, self._goal = GoalStatus.SUCCEEDED, None
+                return
             self._fail(
                 f"the arm stopped {dist * 1e3:.0f} mm / {angle:.2f} rad from the goal "
                 f"{fmt_m(goal.pos_m)} m (blocked by contact?)",

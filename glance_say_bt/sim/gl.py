@@ -42,6 +42,7 @@ APT_PACKAGES: dict[str, tuple[str, ...]] = {
     "osmesa": ("libosmesa6",),
 }
 _EGL_PLATFORM_DEVICE_EXT = 0x313F
+_EGL_VENDOR = 0x3053
 
 
 class RenderingUnavailableError(RuntimeError):
@@ -83,6 +84,8 @@ def egl_device_available() -> bool:
     lib.eglInitialize.restype = ctypes.c_uint
     lib.eglInitialize.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
     lib.eglTerminate.argtypes = [ctypes.c_void_p]
+    lib.eglQueryString.restype = ctypes.c_char_p
+    lib.eglQueryString.argtypes = [ctypes.c_void_p, ctypes.c_int]
     count = ctypes.c_int(0)
     if not query(0, None, ctypes.byref(count)) or count.value < 1:
         return False
@@ -91,6 +94,10 @@ def egl_device_available() -> bool:
         return False
     for device in devices[: count.value]:
         display = get_display(_EGL_PLATFORM_DEVICE_EXT, device, None)
+        if display and lib.eglQueryString(display, _EGL_VENDOR):
+            # initialised already (mujoco.egl holds it: one handle per device, and
+            # eglTerminate is not reference-counted, so terminating it would break mujoco)
+            return True
         if display and lib.eglInitialize(display, None, None):
             lib.eglTerminate(display)
             return True
