@@ -44,6 +44,9 @@ if TYPE_CHECKING:
 Severity = Literal["error", "warning"]
 
 SUPPORTED_FORMAT = "4"
+MAX_DEPTH = 200
+"""Deepest nesting of nodes, and longest chain of SubTrees, a tree file may have: the
+validator and py_trees' builder recurse per level, and Python's stack ends near 1000."""
 RESERVED_TAGS = frozenset({"root", "BehaviorTree", "SubTree", "TreeNodesModel", "Include"})
 # Constructor parameters that the parser fills itself (or that are injected), never attributes.
 _NOT_ATTRIBUTES = frozenset({"self", "name", "ctx", "behaviour_class_name", "child", "children"})
@@ -467,8 +470,12 @@ class _Validator:
                                   "py_trees needs unique node names")
             seen[name] = child
 
-    def _check_node(self, elem: ET.Element) -> None:
+    def _check_node(self, elem: ET.Element, depth: int = 1) -> None:
         tag = elem.tag
+        if depth > MAX_DEPTH:
+            self.error(elem, f"nodes nest deeper than {MAX_DEPTH} levels: split the tree "
+                             "into SubTrees")
+            return
         self._check_siblings(elem)
         if tag == "SubTree":
             self._check_subtree(elem)
@@ -480,7 +487,7 @@ class _Validator:
             hint = _did_you_mean(self.palette.suggest(tag, extra=("SubTree",)))
             self.error(elem, f"unknown node {tag!r}{hint or ' (not in the node palette)'}")
         for child in elem:
-            self._check_node(child)
+            self._check_node(child, depth + 1)
 
     def _check_subtree(self, elem: ET.Element) -> None:
         sub_id = elem.attrib.get("ID")
@@ -562,7 +569,10 @@ class _Validator:
         def visit(tree_id: str, path: list[str]) -> None:
             path.append(tree_id)
             for sub_id, elem in edges[tree_id]:
-                if sub_id in path:
+                if len(path) >= MAX_DEPTH and sub_id not in path:
+                    self.error(elem, f"SubTrees nest deeper than {MAX_DEPTH} levels "
+                                     f"(from {path[0]!r})")
+                elif sub_id in path:
                     cycle = [*path[path.index(sub_id):], sub_id]
                     if frozenset(cycle) not in reported:
                         reported.add(frozenset(cycle))

@@ -18,6 +18,9 @@ from pathlib import Path
 import numpy as np
 
 TARGET_RATE_HZ = 16_000
+# Rates a recording can sensibly have; outside them resampling to 16 kHz costs unbounded time
+# and memory (a header claiming 1 Hz makes every sample 16,000).
+MIN_RATE_HZ, MAX_RATE_HZ = 1_000, 384_000
 # Streaming writers (espeak-ng --stdout, sox to a pipe) cannot know the length up front and
 # put a placeholder here: a size this large means "read to the end", not "cut short".
 _UNKNOWN_SIZE = 0x7FFF_0000
@@ -105,6 +108,9 @@ def to_16k_mono(samples: np.ndarray, rate_hz: int) -> Audio:
     channels averaged, other rates resampled with a polyphase filter."""
     if not isinstance(rate_hz, (int, np.integer)) or rate_hz <= 0:
         raise AudioError(f"sample rate must be a positive integer, got {rate_hz!r}")
+    if not MIN_RATE_HZ <= rate_hz <= MAX_RATE_HZ:
+        raise AudioError(f"sample rate {rate_hz} Hz is outside {MIN_RATE_HZ}..{MAX_RATE_HZ} Hz: "
+                         "not a recording this recogniser can use")
     a = _as_float(samples)
     if a.ndim == 2:
         a = a.mean(axis=1, dtype=np.float32) if a.shape[1] > 1 else a[:, 0]
@@ -172,7 +178,10 @@ def read_wav(path: str | Path) -> Audio:
     samples, rate = decode_wav_bytes(data, str(p))
     if samples.shape[0] == 0:
         raise AudioError(f"{p}: zero-length audio (a header and no samples)")
-    return to_16k_mono(samples, rate)
+    try:
+        return to_16k_mono(samples, rate)
+    except AudioError as exc:  # a rate the header got wrong: name the file
+        raise AudioError(f"{p}: {exc}") from None
 
 
 def write_wav(path: str | Path, audio: Audio) -> Path:

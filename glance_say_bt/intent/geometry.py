@@ -48,7 +48,13 @@ class Ellipse:
             raise ValueError(
                 f"an ellipse needs (cx, cy, a, b[, angle]), got {len(values)} values: {values!r}"
             )
-        return cls(*(float(v) for v in values))
+        try:
+            numbers = [float(v) for v in values]
+        except OverflowError:  # an int beyond float range is no finite coordinate
+            raise ValueError(
+                f"an ellipse's values must be finite numbers, got {values!r}"
+            ) from None
+        return cls(*numbers)
 
     def as_tuple(self) -> tuple[float, float, float, float, float]:
         return (self.cx, self.cy, self.a, self.b, self.angle)
@@ -66,7 +72,7 @@ def _is_finite_number(value: Any) -> bool:
         return False
     try:
         return math.isfinite(float(value))
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # OverflowError: an int beyond float range
         return False
 
 
@@ -81,6 +87,8 @@ def as_gaze_point(gaze: Any) -> Point | None:
     try:
         x, y = gaze
         x, y = float(x), float(y)
+    except OverflowError:  # an int beyond float range: as non-finite as inf
+        return None
     except (TypeError, ValueError) as exc:
         raise ValueError(f"gaze must be (x, y) in pixels or None, got {gaze!r}") from exc
     if not (math.isfinite(x) and math.isfinite(y)):

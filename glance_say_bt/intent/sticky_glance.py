@@ -219,8 +219,10 @@ class StickyGlance(ConfidenceEstimator):
         keys, rows = self._rows_for(objects)
         e = evidence(rows, previous, gaze, self.tau, self.use_distance, self.use_direction)
         conf = np.fromiter(map(self._confidence.__getitem__, keys), float, len(keys))
-        new = np.minimum(np.maximum(conf + self.step * e, 0.0), 1.0)
-        self._confidence = dict(zip(keys, new.tolist(), strict=True))
+        new = np.minimum(np.maximum(conf + self.step * e, 0.0), 1.0).tolist()
+        if any(c != c for c in new):  # NaN: pixels near 1e308 overflow; that is no evidence
+            new = [old if c != c else c for c, old in zip(new, conf.tolist(), strict=True)]
+        self._confidence = dict(zip(keys, new, strict=True))
 
     def _rows_for(self, objects: Mapping[Hashable, Ellipse]) -> tuple[list[Hashable], EllipseRows]:
         """Ellipse constants, reused while the frame holds the very same Ellipse instances."""

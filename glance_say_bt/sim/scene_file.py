@@ -154,7 +154,14 @@ def footprint_overlap_m(a: np.ndarray, b: np.ndarray) -> float:
 
 # --- field readers -------------------------------------------------------------------------
 def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    """A finite int or float; an int too large for a float (YAML reads ``1`` and 400 zeros
+    as one) is not, since every reader goes on to ``float()`` it."""
+    if not isinstance(v, (int, float)) or isinstance(v, bool):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
 
 
 class _Reader:
@@ -231,12 +238,12 @@ def _read_entry(r: _Reader, e: Any, index: str, allowed: set[str]) -> _Entry:
                             f"{sorted(RESERVED_IDS)} and names starting 'panda_' or "
                             f"{SPHERE_PREFIX!r})")
     cls_name = e.get("class")
-    if cls_name not in OBJECT_CLASSES:
+    if not isinstance(cls_name, str) or cls_name not in OBJECT_CLASSES:
         raise r.fail(where, f"unknown class {cls_name!r}; known classes: "
                             f"{sorted(OBJECT_CLASSES)}")
     cls = OBJECT_CLASSES[cls_name]
     colour = e.get("colour", cls.colour)
-    if colour not in COLOURS:
+    if not isinstance(colour, str) or colour not in COLOURS:
         raise r.fail(where, f"unknown colour {colour!r}; known colours: {sorted(COLOURS)}")
     label = e.get("label", cls.label)
     if not isinstance(label, str) or not label:
@@ -577,18 +584,25 @@ def _yaml_loader() -> type:
 
 
 def _read_file(path: Path) -> Any:
-    text = path.read_text()
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise SceneFileError(f"{path.name}: not a UTF-8 text file ({exc})") from None
     if path.suffix == ".json":
         try:
             return json.loads(text)
         except json.JSONDecodeError as exc:
             raise SceneFileError(f"{path.name}: not valid JSON: {exc}") from None
+        except RecursionError:  # both parsers recurse per level of nesting
+            raise SceneFileError(f"{path.name}: nests too deeply") from None
     loader = None
     try:
         loader = _yaml_loader()(text)  # a SafeLoader subclass: plain data, no Python objects
         return loader.get_single_data()
     except yaml.YAMLError as exc:
         raise SceneFileError(f"{path.name}: not valid YAML: {exc}") from None
+    except RecursionError:
+        raise SceneFileError(f"{path.name}: nests too deeply") from None
     finally:
         if loader is not None:
             loader.dispose()
