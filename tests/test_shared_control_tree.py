@@ -36,6 +36,12 @@ def _session(mode: str, looks, script, replies=(), scene=None):
     return session, robot, dialogue, scene
 
 
+def _running(session: Session, name: str) -> py_trees.behaviour.Behaviour:
+    node = next(n for n in session.tree.root.iterate() if n.name == name)
+    assert node.status == Status.RUNNING, (name, node.status)
+    return node
+
+
 def _names(robot: KinematicRobot, since: int = 0) -> list[str]:
     return [name for _, name, _ in robot.commands[since:]]
 
@@ -83,16 +89,23 @@ def test_after_the_command_it_commits_to_the_argmax_then_asks(mode: str) -> None
     assert best == "box"
     assert session.blackboard(keys.CANDIDATE) == "box"
     goal = pregrasp_pose(scene.object("box"))
-    # The question comes once the arm is at the pre-grasp, aligned: commit -> confirm.
-    assert robot.ee_pose().distance_m(goal) < 1e-3
-    assert robot.ee_pose().angle_to_rad(goal) < 0.011
-    assert robot.ee_pose().angle_to_rad(robot.home_pose) > 1.0  # it did turn
+    # The question comes as the arm sets off for the pre-grasp (commit ∥ confirm): it is
+    # committing to the box, on its way, not there yet.
+    assert _running(session, "CommitTo1").feedback_message.startswith("committing to box")
+    assert robot.ee_pose().distance_m(goal) > 0.01
     assert dialogue.said[0][1] == "Shall I pick up the box?"
-    # "no": it commits to the second best and asks again.
+    # "no": it halts, commits to the second best and asks again.
     assert session.run_until(lambda: len(dialogue.said) == 2, 400)
     second = session.blackboard(keys.CANDIDATES)[1]
     assert session.blackboard(keys.CANDIDATE) == second != "box"
-    assert robot.ee_pose().distance_m(pregrasp_pose(scene.object(second))) < 1e-3
+    second_goal = pregrasp_pose(scene.object(second))
+    assert _running(session, "CommitTo2").feedback_message.startswith(f"committing to {second}")
+    # while it waits for the answer the arm arrives, aligned with the pre-grasp
+    for _ in range(200):
+        session.tick()
+    assert robot.ee_pose().distance_m(second_goal) < 1e-3
+    assert robot.ee_pose().angle_to_rad(second_goal) < 0.011
+    assert session.blackboard(keys.CANDIDATE) == second  # still asking
     session.close()
 
 

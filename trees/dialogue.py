@@ -435,6 +435,9 @@ def confirmation_subtree(
 ) -> py_trees.behaviour.Behaviour:
     """One interaction: command → (clarify) → offer best → (offer second) → execute → home.
 
+    An offer moves the arm toward the object and asks "Shall I …?" at once, in parallel;
+    the answer "yes" ends it wherever the arm is.
+
     Declined twice, unclear, or failed: home, reset intent, wait for the next glance. The
     subtree ends SUCCESS either way (the outcome is on the blackboard), so the root simply
     starts the next interaction.
@@ -452,16 +455,19 @@ def confirmation_subtree(
         return CommitToTarget(ctx, config, name=f"CommitTo{index + 1}")
 
     def offer(index: int) -> py_trees.behaviour.Behaviour:
-        seq = py_trees.composites.Sequence(f"Offer{index + 1}", memory=True)
-        seq.add_children(
-            [
-                OfferCandidate(index),
-                go_to_offer(index),
-                AskConfirmation(
-                    ctx, dialogue, clock, confirm_timeout_s, name=f"Confirm{index + 1}"
-                ),
-            ]
+        # the question is asked as the arm sets off: its motion shows the object while the
+        # user hears the question, and the answer comes while it travels. "Yes" hands the
+        # arm to the plan where it is (the plan's first move goes on to the same object at
+        # the primitive's speed); "no" halts it and the next candidate is offered; an offer
+        # the arm cannot reach fails with its reason.
+        ask = AskConfirmation(ctx, dialogue, clock, confirm_timeout_s, name=f"Confirm{index + 1}")
+        ask_while_moving = py_trees.composites.Parallel(
+            f"ShowAndAsk{index + 1}",
+            policy=py_trees.common.ParallelPolicy.SuccessOnSelected([ask], synchronise=True),
+            children=[go_to_offer(index), ask],
         )
+        seq = py_trees.composites.Sequence(f"Offer{index + 1}", memory=True)
+        seq.add_children([OfferCandidate(index), ask_while_moving])
         return seq
 
     understood = py_trees.composites.Selector("Understood", memory=True)

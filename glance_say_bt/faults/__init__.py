@@ -1,0 +1,78 @@
+"""Fault injection behind the existing interfaces, configured per run and seeded.
+
+Every injector wraps one interface and changes nothing when its faults are off (an all-zero
+:class:`FaultConfig` is an exact pass-through). Each takes its own ``numpy`` Generator, and
+all write to one :class:`FaultLog` whose kinds are the :class:`FaultConfig` field names
+(plus ``"stop"``).
+
+=========================== ======================= ==================================
+kind                        injector                how
+=========================== ======================= ==================================
+``gaze_dropout``            :class:`FaultyGaze`     samples lost in bursts (a fraction
+                                                    of the time, mean ``gaze_burst_s``)
+``blink_storm``             :class:`FaultyGaze`     Poisson blinks, 0.15 s without gaze
+``gaze_noise_deg``          :class:`FaultyGaze`     Gaussian angular noise per sample
+``gaze_offset_deg``         :class:`FaultyGaze`     constant calibration offset
+``detector_miss``           :class:`FaultyEgo`      an ellipse dropped for one frame
+``detector_false_positive`` :class:`FaultyEgo`      a ``phantom_<k>`` ellipse for a frame
+``detector_label_swap``     :class:`FaultyEgo`      two objects' ellipses exchanged
+``track_switch``            :class:`FaultyEgo`      an object re-tracked as ``<id>~<n>``
+                                                    for a stretch of frames
+``word_substitution``       :class:`FaultyDialogue` a heard word replaced by a sound-alike
+``wrong_yes``               :class:`FaultyDialogue` a "no" heard as "yes"
+``stop``                    :class:`StopInjector`   "stop" at given ticks, at random, or
+                            (``FaultyDialogue``     when a predicate on the session holds
+                            ``.inject``)
+``ik_failure``              :class:`FaultyRobot`    a ``move_to`` goal fails at once
+``joint_limit``             :class:`FaultyRobot`    a ``move_to`` goal fails at once
+``slip``                    :class:`WorldFaults`    the held object loses its friction
+                                                    mid-transport and falls (MuJoCo)
+``user_moves_object``       :class:`WorldFaults`    a resting object teleported at rest
+                                                    to a free spot nearby, mid-task
+``unreachable_target``      :func:`make_unreachable` the target starts at the table's far
+                                                    corner, beyond the arm's reach
+=========================== ======================= ==================================
+
+Wiring, for a twin run: wrap the robot in ``twin.ctx`` (``PrimitiveContext(FaultyRobot(
+twin.robot, ...), twin.scene, twin.clock, twin.settings)``), the dialogue, ego and gaze
+sources, pass them to ``Session.create``, and append ``WorldFaults`` and ``StopInjector``
+to ``session.on_tick``.
+"""
+
+from glance_say_bt.faults.config import FAULT_KINDS, PRESETS, FaultConfig
+from glance_say_bt.faults.ego import FaultyEgo
+from glance_say_bt.faults.gaze import BLINK_DURATION_S, FaultyGaze, px_per_deg
+from glance_say_bt.faults.log import FaultEvent, FaultLog
+from glance_say_bt.faults.robot import FaultyRobot
+from glance_say_bt.faults.speech import CONFUSIONS, FaultyDialogue
+from glance_say_bt.faults.stops import StopInjector, running_leaf_names, running_names
+from glance_say_bt.faults.world import (
+    WorldFaults,
+    make_unreachable,
+    maybe_make_unreachable,
+    movable_objects,
+    move_resting_object,
+)
+
+__all__ = [
+    "BLINK_DURATION_S",
+    "CONFUSIONS",
+    "FAULT_KINDS",
+    "PRESETS",
+    "FaultConfig",
+    "FaultEvent",
+    "FaultLog",
+    "FaultyDialogue",
+    "FaultyEgo",
+    "FaultyGaze",
+    "FaultyRobot",
+    "StopInjector",
+    "WorldFaults",
+    "make_unreachable",
+    "maybe_make_unreachable",
+    "movable_objects",
+    "move_resting_object",
+    "px_per_deg",
+    "running_leaf_names",
+    "running_names",
+]
