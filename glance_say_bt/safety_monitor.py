@@ -89,9 +89,10 @@ from typing import Any
 import numpy as np
 
 from glance_say_bt.dialogue.io import DialogueIO, Utterance
+from glance_say_bt.primitives.leaves import carried
 from glance_say_bt.robot.backend import GoalStatus, RobotBackend
 from glance_say_bt.robot.trajectory import JointLimits
-from glance_say_bt.spatial import Pose, quat_to_matrix
+from glance_say_bt.spatial import Pose, footprint_contains, quat_to_matrix
 from glance_say_bt.topology.scene_graph import SceneGraph
 from glance_say_bt.trees import keys
 
@@ -239,24 +240,6 @@ def _positive(name: str, value: float) -> float:
     return value
 
 
-def _footprint_contains(pose: Pose, size_m: Any, xy: np.ndarray) -> bool:
-    c, s = math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)
-    dx, dy = xy[0] - pose.pos_m[0], xy[1] - pose.pos_m[1]
-    u, v = c * dx + s * dy, -s * dx + c * dy
-    return abs(u) <= size_m[0] / 2.0 + 1e-9 and abs(v) <= size_m[1] / 2.0 + 1e-9
-
-
-def _carried(scene: SceneGraph, obj_id: str) -> set[str]:
-    out, todo = set(), [obj_id]
-    while todo:
-        node = todo.pop()
-        if node not in out:
-            out.add(node)
-            todo.extend(scene.on_top_of(node))
-            todo.extend(scene.contents(node))
-    return out
-
-
 def gap_to_surface_m(scene: SceneGraph, obj_id: str) -> tuple[float | None, str | None]:
     """How far the bottom of ``obj_id`` is above the highest top (of a support or another
     object, not one it carries) whose footprint contains its centre, and that node's id;
@@ -266,10 +249,10 @@ def gap_to_surface_m(scene: SceneGraph, obj_id: str) -> tuple[float | None, str 
     half_z = float(np.abs(rot[2, :]) @ (np.asarray(obj.size_m) / 2.0))
     bottom_m = float(obj.pose.pos_m[2]) - half_z
     xy = np.asarray(obj.pose.pos_m[:2], dtype=float)
-    exclude = _carried(scene, obj_id)
+    exclude = carried(scene, obj_id)
     best: tuple[float, str] | None = None
     for node in [*scene.objects(), *scene.supports()]:
-        if node.id in exclude or not _footprint_contains(node.pose, node.size_m, xy):
+        if node.id in exclude or not footprint_contains(node.pose, node.size_m, xy):
             continue
         top = scene.top_z_m(node.id)
         if best is None or top > best[0]:

@@ -219,3 +219,12 @@ class Pose:
         if not isinstance(data, dict) or "pos_m" not in data:
             raise ValueError(f"a pose needs 'pos_m' (and optionally 'quat_xyzw'), got {data!r}")
         return cls(tuple(data["pos_m"]), tuple(data.get("quat_xyzw", IDENTITY_QUAT_XYZW)))
+
+
+def footprint_contains(pose: Pose, size_m: Sequence[float],
+                       xy: Sequence[float] | np.ndarray) -> bool:
+    """Whether the world point ``xy`` lies in the box's (yawed) horizontal footprint."""
+    c, s = math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)
+    dx, dy = xy[0] - pose.pos_m[0], xy[1] - pose.pos_m[1]
+    u, v = c * dx + s * dy, -s * dx + c * dy
+    return abs(u) <= size_m[0] / 2.0 + 1e-9 and abs(v) <= size_m[1] / 2.0 + 1e-9

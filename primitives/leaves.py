@@ -56,6 +56,7 @@ from glance_say_bt.registry import PrimitiveContext
 from glance_say_bt.robot.backend import GoalStatus, RobotError
 from glance_say_bt.spatial import (
     Pose,
+    footprint_contains,
     quat_from_axis_angle,
     quat_from_yaw,
     quat_mul,
@@ -120,14 +121,6 @@ def half_height_m(obj: SceneObject) -> float:
     return float(np.abs(r[2]) @ (np.asarray(obj.size_m) / 2.0))
 
 
-def _footprint_contains(pose: Pose, size_m: Any, xy: Any) -> bool:
-    c, s = math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)
-    dx, dy = xy[0] - pose.pos_m[0], xy[1] - pose.pos_m[1]
-    return abs(c * dx + s * dy) <= size_m[0] / 2 + 1e-9 and abs(-s * dx + c * dy) <= (
-        size_m[1] / 2 + 1e-9
-    )
-
-
 def carried(scene: SceneGraph, obj_id: str) -> set[str]:
     """``obj_id`` and everything that moves with it (its stack and contents)."""
     out, todo = set(), [obj_id]
@@ -144,7 +137,7 @@ def surface_z_under(scene: SceneGraph, xy: Any, exclude: set[str]) -> float:
     """The highest top among nodes whose footprint contains ``xy`` (where a release lands)."""
     best = -math.inf
     for node in [*scene.objects(), *scene.supports()]:
-        if node.id not in exclude and _footprint_contains(node.pose, node.size_m, xy):
+        if node.id not in exclude and footprint_contains(node.pose, node.size_m, xy):
             best = max(best, scene.top_z_m(node.id))
     if not math.isfinite(best):
         supports = scene.supports()

@@ -21,6 +21,7 @@ from glance_say_bt.robot.backend import GoalStatus
 from glance_say_bt.robot.checks import fmt_m, positive, vec3
 from glance_say_bt.spatial import (
     Pose,
+    footprint_contains,
     quat_from_axis_angle,
     quat_mul,
     quat_rotate,
@@ -36,14 +37,6 @@ ANGLE_TOL_RAD = 0.01  # ... and 0.01 rad
 GRASP_HORIZONTAL_TOL_M = 0.03  # object centre to TCP, horizontally, for a grasp
 GRASP_VERTICAL_TOL_M = 0.02  # TCP height may lie this far outside the object's extent
 _UP = np.array([0.0, 0.0, 1.0])
-
-
-def _footprint_contains(pose: Pose, size_m: Sequence[float], xy: np.ndarray) -> bool:
-    """Whether the world point ``xy`` lies in the box's (yawed) horizontal footprint."""
-    c, s = math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)
-    dx, dy = xy[0] - pose.pos_m[0], xy[1] - pose.pos_m[1]
-    u, v = c * dx + s * dy, -s * dx + c * dy
-    return abs(u) <= size_m[0] / 2.0 + 1e-9 and abs(v) <= size_m[1] / 2.0 + 1e-9
 
 
 class KinematicRobot:
@@ -371,7 +364,7 @@ class KinematicRobot:
         """The object or support with the highest top whose footprint contains ``xy``."""
         best: tuple[float, str] | None = None
         for node in [*self.scene.objects(), *self.scene.supports()]:
-            if node.id in exclude or not _footprint_contains(node.pose, node.size_m, xy):
+            if node.id in exclude or not footprint_contains(node.pose, node.size_m, xy):
                 continue
             key = (self.scene.top_z_m(node.id), node.id)
             if best is None or key[0] > best[0]:
@@ -430,7 +423,7 @@ class KinematicRobot:
         for other in self.scene.objects():
             if other.id in exclude or not other.is_container:
                 continue
-            if _footprint_contains(other.pose, other.size_m, xy):
+            if footprint_contains(other.pose, other.size_m, xy):
                 top = self.scene.top_z_m(other.id)
                 if top > best_top:
                     target, best_top = other.id, top
@@ -458,7 +451,7 @@ class KinematicRobot:
         if not supports:
             raise RuntimeError("cannot pour: the scene has no support to pour onto")
         for support in supports:
-            if _footprint_contains(support.pose, support.size_m, xy):
+            if footprint_contains(support.pose, support.size_m, xy):
                 return support.id
         return supports[0].id
 
