@@ -327,6 +327,42 @@ def build_parser() -> argparse.ArgumentParser:
                          "what the robot's perception found (slower: look-around, rendering)")
     _add_jobs(tasks_p)
 
+    faults_p = bench_sub.add_parser(
+        "faults",
+        help="seeded fault runs with the safety monitor: safe end, task completion, crashes "
+        "and invariant violations per fault kind (exit 1 unless crashes = violations = 0)",
+        description="Runs seeded interactions, one fault kind each (every FaultConfig kind; "
+        "'stop' at a drawn tick in every primitive and every dialogue state; the 'all' "
+        "preset), in the kinematic world (sensor, speech, robot kinds; keyword matcher) and "
+        "on the MuJoCo twin (slip, user_moves_object), each with a SafetyMonitor; prints "
+        "faults injected, runs, safe-end rate, task completion (judged from the world), "
+        "crashes, invariant violations and stop-to-standstill time per kind; writes "
+        "DIR/faults.json and DIR/faults.png. Exit code 1 when any run crashed or broke an "
+        "invariant, 0 otherwise.",
+    )
+    _add_bench_common(faults_p, "CI-sized run: ~44 runs, under a minute")
+    faults_p.add_argument("--runs", type=int, default=None, metavar="N",
+                          help="about this many runs in all (default 560; 44 with --quick)")
+    faults_p.add_argument("--seed", type=int, default=0, metavar="S",
+                          help="base seed of the runs (default 0)")
+    _add_jobs(faults_p)
+    soak_p = bench_sub.add_parser(
+        "soak",
+        help="one long session with faults on: RSS, tracemalloc and tick latency over time",
+        description="Ticks one Session continuously (the kinematic world, or the MuJoCo twin "
+        "with --world twin, with a simulated user cycling through valid commands, faults "
+        "from the 'all' preset and random stops), "
+        "sampling RSS, tracemalloc (current and top growth) and tick latency percentiles "
+        "every 200 ticks; prints the windows and a verdict on memory growth from a stated "
+        "rule; writes DIR/soak.json and DIR/soak.png.",
+    )
+    _add_bench_common(soak_p, "CI-sized run: 1,000 ticks")
+    soak_p.add_argument("--ticks", type=int, default=None, metavar="N",
+                        help="ticks to run (default 10,000; 1,000 with --quick)")
+    soak_p.add_argument("--world", choices=("twin", "kinematic"), default="kinematic",
+                        help="the kinematic world (default: 10,000 ticks of the twin with "
+                        "tracemalloc on took over 9 minutes on 2 cores) or the MuJoCo twin")
+
     from glance_say_bt.bench import language
 
     language.add_arguments(
@@ -635,6 +671,18 @@ def main(argv: Sequence[str] | None = None) -> int:
                 return 0
             if args.bench == "tasks":
                 return _cmd_bench_tasks(args, console)
+            if args.bench == "faults":
+                from glance_say_bt.bench import faults  # imported here: it loads MuJoCo
+
+                result = faults.run(quick=args.quick, out_dir=args.out, console=console,
+                                    runs=args.runs, jobs=args.jobs, seed=args.seed)
+                return 0 if result["ok"] else 1
+            if args.bench == "soak":
+                from glance_say_bt.bench import soak  # imported here: it loads MuJoCo
+
+                soak.run(quick=args.quick, out_dir=args.out, console=console,
+                         ticks=args.ticks, world=args.world)
+                return 0
             if args.bench in _SIMPLE_BENCHES:
                 # imported here: these load MuJoCo (and open3d, OpenCV)
                 bench_module = importlib.import_module(_SIMPLE_BENCHES[args.bench])

@@ -20,6 +20,8 @@ from glance_say_bt.cli import build_parser, main
         ["bench", "primitives"],
         ["bench", "control"],
         ["bench", "tasks"],
+        ["bench", "faults"],
+        ["bench", "soak"],
         ["train"],
         ["train", "lstm"],
     ],

@@ -30,7 +30,7 @@ from glance_say_bt.spatial import Pose
 from glance_say_bt.topology.relations import STATIC_PREDICATES, parse_conditions
 from glance_say_bt.trees import keys
 from glance_say_bt.trees.arm import ArmGoalLeaf, GoHome, SetDownHeld
-from glance_say_bt.trees.planner import plan
+from glance_say_bt.trees.planner import plan, release_blackboards
 from glance_say_bt.trees.sensing import read
 from glance_say_bt.trees.shared_control import CommitToTarget, await_command
 
@@ -348,6 +348,8 @@ class ExecuteCommand(py_trees.composites.Sequence):
 
     def initialise(self) -> None:
         match: CommandMatch = read(self.bb, keys.COMMAND)
+        for child in self.children:
+            release_blackboards(child)
         self.remove_all_children()
         try:
             node = plan(match.primitive, dict(match.params), self.ctx, registry=self.registry)

@@ -60,6 +60,7 @@ from glance_say_bt.trees.gaze_buttons import (
     strip_clear_of,
     teleop_ring,
 )
+from glance_say_bt.trees.planner import release_blackboards
 from glance_say_bt.trees.sensing import read
 from glance_say_bt.trees.shared_control import CommitToTarget, await_command
 
@@ -768,6 +769,8 @@ class PutBackForPour(py_trees.composites.Sequence):
     def initialise(self) -> None:
         from glance_say_bt.primitives.library import place_leaves
 
+        for child in self.children:
+            release_blackboards(child)
         self.remove_all_children()
         match: CommandMatch | None = read(self.bb, keys.COMMAND)
         held = self.ctx.robot.holding()

@@ -39,6 +39,7 @@ not at planning time.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -303,6 +304,20 @@ class NoPlan(Behaviour):
 # --- the plan ------------------------------------------------------------------------------
 
 
+def release_blackboards(node: Behaviour) -> None:
+    """Unregister the blackboard clients of a subtree being discarded (its keys go too where
+    no other client uses them): py_trees keeps every client for the life of the process,
+    so the nodes of every plan ever built would pile up (the soak run's memory growth)."""
+    board = py_trees.blackboard.Blackboard
+    for n in node.iterate():
+        for client in n.blackboards:
+            for key in set(client.read) | set(client.write) | set(client.exclusive):
+                with contextlib.suppress(KeyError):  # a key another client already let go
+                    client.unregister_key(key, clear=True, update_namespace_cache=False)
+            board.clients.pop(client.unique_identifier, None)
+        n.blackboards = []
+
+
 class PlanNode(py_trees.decorators.Decorator):
     """A goal primitive with its precondition subtrees, expanded on entry and re-expanded at
     safe points when the scene changes (see the module docstring). Its one child is the
@@ -356,6 +371,8 @@ class PlanNode(py_trees.decorators.Decorator):
         old = self.decorated
         if old.status != Status.INVALID:
             old.stop(Status.INVALID)
+        if old is not tree:
+            release_blackboards(old)
         tree.parent = self
         self.decorated, self.children = tree, [tree]
 

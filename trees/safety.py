@@ -18,6 +18,8 @@ from glance_say_bt.trees.arm import GoHome, SetDownHeld
 from glance_say_bt.trees.dialogue import ResetIntent
 from glance_say_bt.trees.sensing import read
 
+GRIPPER_SETTLE_MAX_S = 2.0  # Brake waits at most this long for moving fingers to settle
+
 
 class StopRequested(py_trees.behaviour.Behaviour):
     def __init__(self, name: str = "StopRequested"):
@@ -44,10 +46,12 @@ class Brake(py_trees.behaviour.Behaviour):
         super().__init__(name)
         self.ctx = ctx
         self.first_tick = True
+        self.braked_at_s = 0.0
 
     def initialise(self) -> None:
         self.ctx.robot.stop()
         self.first_tick = True
+        self.braked_at_s = self.ctx.clock.now_s()
         self.feedback_message = "braking"
 
     def update(self) -> Status:
@@ -55,6 +59,12 @@ class Brake(py_trees.behaviour.Behaviour):
             self.first_tick = False
             return Status.RUNNING
         if self.ctx.robot.goal_status() == GoalStatus.RUNNING:
+            return Status.RUNNING
+        # fingers still closing (a stop mid-grasp) may yet take hold of the object: wait
+        # until they settle, so that SetDownHeld sees what the gripper really holds
+        if self.ctx.robot.gripper_busy() and \
+                self.ctx.clock.now_s() - self.braked_at_s < GRIPPER_SETTLE_MAX_S:
+            self.feedback_message = "braked; waiting for the fingers to settle"
             return Status.RUNNING
         self.feedback_message = "stopped"
         return Status.SUCCESS

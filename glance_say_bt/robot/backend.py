@@ -18,6 +18,10 @@ import numpy as np
 
 from glance_say_bt.spatial import Pose
 
+#: robots keep their last ``COMMAND_LOG_MAX`` to ``2 * COMMAND_LOG_MAX`` commands in
+#: ``commands`` (what tests and logs read), trimmed so an hours-long session stays bounded
+COMMAND_LOG_MAX = 256
+
 
 class GoalStatus(enum.Enum):
     """Where the arm's current goal stands."""

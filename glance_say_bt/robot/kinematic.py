@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from glance_say_bt.robot.backend import GoalStatus
+from glance_say_bt.robot.backend import COMMAND_LOG_MAX, GoalStatus
 from glance_say_bt.robot.checks import fmt_m, positive, vec3
 from glance_say_bt.spatial import (
     Pose,
@@ -225,6 +225,8 @@ class KinematicRobot:
     # --- internals: arm ------------------------------------------------------------------
     def _record(self, name: str, **args: Any) -> None:
         self.commands.append((self.t_s, name, args))
+        if len(self.commands) > 2 * COMMAND_LOG_MAX:  # a session runs for hours
+            del self.commands[:-COMMAND_LOG_MAX]
 
     def _clear_goal(self) -> None:
         self._goal, self._lin_mps = None, None

@@ -32,7 +32,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from glance_say_bt.robot.backend import GoalStatus
+from glance_say_bt.robot.backend import COMMAND_LOG_MAX, GoalStatus
 from glance_say_bt.robot.checks import fmt_m, positive, vec3
 from glance_say_bt.robot.ik import PandaIK
 from glance_say_bt.robot.trajectory import (
@@ -493,6 +493,8 @@ class MujocoRobot:
     # --- internals: planning -------------------------------------------------------------------
     def _record(self, name: str, **args: Any) -> None:
         self.commands.append((self.t_s, name, args))
+        if len(self.commands) > 2 * COMMAND_LOG_MAX:  # a session runs for hours
+            del self.commands[:-COMMAND_LOG_MAX]
 
     def _moving(self) -> bool:
         return bool(np.any(np.abs(self._ref_qd) > 1e-6))

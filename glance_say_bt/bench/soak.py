@@ -1,0 +1,362 @@
+"""``glance-say bench soak``: one long session with faults on, watched for memory growth and
+latency drift.
+
+Why: a session at a user's table runs for hours; a leak of a few kilobytes a tick or a tick
+that slows as logs grow would end it, and neither shows in a one-minute test. One Session
+is ticked continuously (default 10,000 ticks = 500 s simulated at 20 Hz) while a simulated
+user (:class:`~glance_say_bt.sim.scripted_user.FollowingGaze` +
+:class:`~glance_say_bt.sim.scripted_user.AnsweringDialogue`) issues an endless cycle of
+valid commands, answers "yes" and names the object when asked "which one?". The default
+world is the kinematic one: 10,000 twin ticks with tracemalloc on took over 9 minutes on
+2 cores (``world="twin"`` runs it anyway). Faults: the
+``all`` preset without ``unreachable_target`` (it moves a target out of reach for good, which
+would leave the cycle nothing to do), plus a random "stop" about every
+:data:`STOP_EVERY_TICKS` ticks. ``world="kinematic"``: ``MockScene.ten_objects()`` (slip and
+the moved object need physics, so they are off there); ``world="twin"``: the MuJoCo twin
+(``tabletop``), slips and the user moving an object (once) included.
+
+Every :data:`SAMPLE_EVERY` ticks a window closes: RSS (psutil, else ``/proc/self/status``),
+tracemalloc's current traced size, and the tick latency percentiles of the window (the
+whole ``Session.tick``: world step, tree, hooks). tracemalloc starts after the first window
+(a warm-up: caches fill, the first projections run), so that window is untraced; its mean
+tick against the second's is the tracemalloc overhead estimate printed. The top growth lines
+compare a snapshot at the start of the second half with one at the end.
+
+Verdict (:data:`VERDICT_RULE`): least-squares slopes over the second half of the windows.
+"""
+
+from __future__ import annotations
+
+import gc
+import os
+import time
+import tracemalloc
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from rich.console import Console
+
+from glance_say_bt.bench.report import ResultTable, machine_info, save_figure, write_json
+
+DEFAULT_TICKS = 10_000
+QUICK_TICKS = 1_000
+SAMPLE_EVERY = 200
+STOP_EVERY_TICKS = 1500
+RSS_SLOPE_MAX_MIB = 0.5  # per 1000 ticks: 10 MiB an hour at 20 Hz
+TRACED_SLOPE_MAX_MIB = 0.05  # per 1000 ticks: ~3.6 MiB an hour at 20 Hz
+VERDICT_RULE = (
+    f"no growth beyond noise when, over the second half of the windows, the least-squares "
+    f"slope of RSS is below {RSS_SLOPE_MAX_MIB:g} MiB per 1000 ticks and that of "
+    f"tracemalloc's current size below {TRACED_SLOPE_MAX_MIB:g} MiB per 1000 ticks"
+)
+PAUSE_S = 1.0  # between an outcome and the next command
+MIB = 1024.0 * 1024.0
+
+# (command, object to look at and mean): valid from the state the previous ones leave
+TWIN_CYCLE: tuple[tuple[str, str], ...] = (
+    ("put the block in the bowl", "block"),
+    ("put the block on the table", "block"),
+    ("pick up the can", "can"),
+    ("put the can on the table", "can"),
+    ("rotate the box 90 degrees", "box"),
+    ("grasp the bottle", "bottle"),
+    ("put the bottle on the table", "bottle"),
+)
+KINEMATIC_CYCLE: tuple[tuple[str, str], ...] = (
+    ("pick up the cup", "cup_1"),
+    ("put the cup on the table", "cup_1"),
+    ("rotate the box 90 degrees", "box_1"),
+    ("push the block 5 cm left", "block_1"),
+    ("grasp the bottle", "bottle_1"),
+    ("put the bottle on the table", "bottle_1"),
+    ("swap the box and the bottle", "box_1"),
+    ("move the cup next to the bottle", "cup_1"),
+)
+
+
+def rss_mib() -> tuple[float, str]:
+    """This process's resident set size in MiB, and where it was read."""
+    try:
+        import psutil
+
+        return psutil.Process().memory_info().rss / MIB, "psutil"
+    except ImportError:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024.0, "/proc/self/status VmRSS"
+    raise RuntimeError("cannot read RSS: no psutil and no /proc/self/status")
+
+
+def slope_per_1000(ticks: list[int], values: list[float]) -> float | None:
+    """Least-squares slope of ``values`` over ``ticks``, per 1000 ticks (None: < 2 points)."""
+    if len(ticks) < 2:
+        return None
+    return float(np.polyfit(np.asarray(ticks, float), np.asarray(values, float), 1)[0] * 1000)
+
+
+def _build(world: str, seed: int) -> tuple[Any, Any, Any, Any, tuple[tuple[str, str], ...]]:
+    """(session, user gaze, dialogue, fault log, cycle) for one soak."""
+    from glance_say_bt.faults import (
+        FaultConfig,
+        FaultLog,
+        FaultyDialogue,
+        FaultyEgo,
+        FaultyGaze,
+        FaultyRobot,
+        StopInjector,
+        WorldFaults,
+        px_per_deg,
+    )
+    from glance_say_bt.registry import PrimitiveContext
+    from glance_say_bt.sim.gaze import EgoCamera
+    from glance_say_bt.sim.scripted_user import AnsweringDialogue, FollowingGaze
+    from glance_say_bt.testing import EgoView
+    from glance_say_bt.trees.root import Session
+
+    rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(7)]
+    config = FaultConfig.preset("all").replace(unreachable_target=0.0)
+    log = FaultLog(max_events=500)  # counts stay exact; the event list is bounded
+    twin = None
+    if world == "twin":
+        from glance_say_bt.sim.twin import make_twin
+
+        twin = make_twin("tabletop", seed=seed)
+        scene, clock, raw, settings = twin.scene, twin.clock, twin.robot, twin.settings
+        cycle = TWIN_CYCLE
+    elif world == "kinematic":
+        from glance_say_bt.clock import FakeClock
+        from glance_say_bt.robot.kinematic import KinematicRobot
+        from glance_say_bt.testing import MockScene
+
+        scene, clock = MockScene.ten_objects(), FakeClock()
+        raw, settings = KinematicRobot(scene), None
+        cycle = KINEMATIC_CYCLE
+    else:
+        raise ValueError(f"world must be 'twin' or 'kinematic', got {world!r}")
+    robot = FaultyRobot(raw, config, rngs[0], log, clock=clock)
+    user = FollowingGaze(rngs[1])
+    dialogue = AnsweringDialogue(clock, reply_delay_s=0.7)
+    talk = FaultyDialogue(dialogue, config, rngs[2], log, clock)
+    gaze = FaultyGaze(user, config, rngs[3], log, px_per_deg(EgoCamera().px_per_rad))
+    ego = FaultyEgo(EgoView(), config, rngs[4], log, clock=clock)
+    ctx = PrimitiveContext(robot, scene, clock, settings) if settings is not None \
+        else PrimitiveContext(robot, scene, clock)
+    session = Session.create(ctx, talk, ego, gaze, matcher="keyword")
+    if twin is not None:
+        session.on_tick.append(WorldFaults(twin, config, rngs[5], log))
+    session.on_tick.append(StopInjector(talk, rngs[6], log, p_per_tick=1.0 / STOP_EVERY_TICKS))
+    return session, user, dialogue, log, cycle
+
+
+def measure(ticks: int = DEFAULT_TICKS, *, world: str = "kinematic", seed: int = 0,
+            sample_every: int = SAMPLE_EVERY, top: int = 10) -> dict[str, Any]:
+    """Run the soak and return its samples and verdict (plain data)."""
+    if ticks < 2 * sample_every:
+        raise ValueError(f"--ticks must be at least {2 * sample_every} (two windows), got "
+                         f"{ticks}")
+    t_wall = time.perf_counter()
+    session, user, dialogue, log, cycle = _build(world, seed)
+    windows: list[dict[str, Any]] = []
+    lat: list[float] = []
+    outcomes: list[str | None] = []
+    issued = 0
+    started = False
+    next_at = PAUSE_S
+    half_snapshot = None
+    half_tick = (ticks // sample_every // 2) * sample_every
+    rss_source = rss_mib()[1]
+    traced_before = tracemalloc.is_tracing()
+    snap0 = None
+    try:
+        for k in range(1, ticks + 1):
+            t0 = time.perf_counter()
+            session.tick()
+            lat.append(time.perf_counter() - t0)
+            now = session.clock.now_s()
+            if issued > len(outcomes):
+                started = started or not session.waiting_for_command
+                if started and session.interaction_over():
+                    outcomes.append(session.outcome)
+                    next_at = now + PAUSE_S
+            if issued == len(outcomes) and now >= next_at:
+                text, obj = cycle[issued % len(cycle)]
+                user.target = obj
+                dialogue.meaning = f"the {session.world.ctx.scene.object(obj).label}"
+                dialogue.add_replies("yes")
+                dialogue.user_says(text, delay_s=1.0)
+                issued += 1
+                started = False
+                next_at = float("inf")
+            if k % sample_every == 0:
+                ms = np.asarray(lat) * 1e3
+                lat = []
+                traced = tracemalloc.get_traced_memory()[0] / MIB if tracemalloc.is_tracing() \
+                    else None
+                windows.append({
+                    "tick": k, "rss_mib": rss_mib()[0], "traced_mib": traced,
+                    "p50_ms": float(np.percentile(ms, 50)),
+                    "p95_ms": float(np.percentile(ms, 95)),
+                    "p99_ms": float(np.percentile(ms, 99)), "max_ms": float(ms.max()),
+                    "mean_ms": float(ms.mean()), "traced": traced is not None,
+                    "interactions": len(outcomes),
+                })
+                if k == sample_every and not traced_before:
+                    tracemalloc.start(1)
+                    gc.collect()
+                    snap0 = tracemalloc.take_snapshot()
+                if k == half_tick and tracemalloc.is_tracing():
+                    gc.collect()
+                    half_snapshot = tracemalloc.take_snapshot()
+        growth: list[dict[str, Any]] = []
+        overall: list[dict[str, Any]] = []
+        if tracemalloc.is_tracing():
+            gc.collect()
+            end = tracemalloc.take_snapshot()
+            flt = [tracemalloc.Filter(False, tracemalloc.__file__),
+                   tracemalloc.Filter(False, "<frozen importlib._bootstrap>")]
+            end = end.filter_traces(flt)
+            for base, into in ((half_snapshot, growth), (snap0, overall)):
+                if base is None:
+                    continue
+                for stat in end.compare_to(base.filter_traces(flt), "lineno")[:top]:
+                    frame = stat.traceback[0]
+                    into.append({"where": f"{_short(frame.filename)}:{frame.lineno}",
+                                 "size_diff_kib": stat.size_diff / 1024.0,
+                                 "count_diff": stat.count_diff,
+                                 "size_kib": stat.size / 1024.0})
+            tracer_mib = tracemalloc.get_tracemalloc_memory() / MIB
+        else:
+            tracer_mib = None
+    finally:
+        if tracemalloc.is_tracing() and not traced_before:
+            tracemalloc.stop()
+        session.close()
+    second = [w for w in windows if w["tick"] > half_tick]
+    rss_slope = slope_per_1000([w["tick"] for w in second], [w["rss_mib"] for w in second])
+    traced_w = [w for w in second if w["traced_mib"] is not None]
+    traced_slope = slope_per_1000([w["tick"] for w in traced_w],
+                                  [w["traced_mib"] for w in traced_w])
+    no_growth = rss_slope is not None and rss_slope < RSS_SLOPE_MAX_MIB and \
+        (traced_slope is None or traced_slope < TRACED_SLOPE_MAX_MIB)
+    overhead = None
+    if len(windows) >= 2 and not windows[0]["traced"] and windows[1]["traced"]:
+        overhead = windows[1]["mean_ms"] / windows[0]["mean_ms"] - 1.0
+    return {
+        "benchmark": "soak", "world": world, "seed": seed, "ticks": ticks,
+        "rate_hz": session.rate_hz, "simulated_s": session.clock.now_s(),
+        "sample_every": sample_every, "rss_source": rss_source,
+        "windows": windows, "interactions": len(outcomes),
+        "outcomes": dict(sorted({o: outcomes.count(o) for o in set(outcomes)
+                                 if o is not None}.items())) if outcomes else {},
+        "errors": [f"t={t:.2f}s {what}" for t, what in session.errors],
+        "faults_injected": log.counts(),
+        "top_growth_second_half": growth, "top_growth_since_warmup": overall,
+        "tracemalloc": {"started_at_tick": sample_every if not traced_before else 0,
+                        "overhead_mean_tick": overhead, "own_memory_mib": tracer_mib},
+        "verdict": {"rule": VERDICT_RULE, "rss_slope_mib_per_1000": rss_slope,
+                    "traced_slope_mib_per_1000": traced_slope, "no_growth": bool(no_growth),
+                    "text": "no growth beyond noise" if no_growth else "growth"},
+        "wall_s": time.perf_counter() - t_wall, "machine": machine_info(),
+    }
+
+
+def _short(path: str) -> str:
+    for marker in ("glance_say_bt", "trees", "site-packages"):
+        i = path.find(os.sep + marker + os.sep)
+        if i >= 0:
+            return path[i + 1:]
+    return path
+
+
+def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
+        ticks: int | None = None, world: str = "kinematic", seed: int = 0,
+        sample_every: int = SAMPLE_EVERY) -> dict[str, Any]:
+    """Run the soak, print its window table and verdict, write soak.json + soak.png."""
+    console = console or Console()
+    ticks = ticks if ticks is not None else (QUICK_TICKS if quick else DEFAULT_TICKS)
+    where = "the MuJoCo twin (tabletop)" if world == "twin" else (
+        "the kinematic world (ten objects; the default: 10,000 twin ticks with tracemalloc "
+        "on took over 9 minutes on 2 cores, past the 5-minute bench budget)")
+    console.print(f"bench soak: {ticks} ticks in one Session on {where}, faults: 'all' preset "
+                  f"without unreachable_target, a random stop every ~{STOP_EVERY_TICKS} "
+                  "ticks; keyword matcher")
+    result = measure(ticks, world=world, seed=seed, sample_every=sample_every)
+    table = ResultTable(
+        title=f"Soak: {ticks} ticks on {world} ({result['simulated_s']:.0f} s simulated, "
+              f"{result['interactions']} interactions)",
+        columns=["tick", "RSS [MiB]", "traced [MiB]", "p50 [ms]", "p95 [ms]", "p99 [ms]",
+                 "max [ms]", "interactions"],
+        caption=f"one row per {sample_every}-tick window (at most 12 rows shown; every window "
+                "is in soak.json); latency = the whole Session.tick; traced: tracemalloc, "
+                "off in the first (warm-up) window",
+    )
+    windows = result["windows"]
+    shown = windows if len(windows) <= 12 else \
+        [windows[i] for i in np.unique(np.linspace(0, len(windows) - 1, 12).round().astype(int))]
+    for w in shown:
+        table.add(w["tick"], f"{w['rss_mib']:.1f}",
+                  "—" if w["traced_mib"] is None else f"{w['traced_mib']:.2f}",
+                  f"{w['p50_ms']:.2f}", f"{w['p95_ms']:.2f}", f"{w['p99_ms']:.2f}",
+                  f"{w['max_ms']:.1f}", w["interactions"])
+    table.render(console)
+    v = result["verdict"]
+    tm = result["tracemalloc"]
+    rs = v["rss_slope_mib_per_1000"]
+    ts = v["traced_slope_mib_per_1000"]
+    console.print(f"verdict: [bold]{v['text']}[/] — RSS slope "
+                  f"{'n/a' if rs is None else f'{rs:+.3f}'} MiB/1000 ticks, traced slope "
+                  f"{'n/a' if ts is None else f'{ts:+.3f}'} MiB/1000 ticks over the second "
+                  f"half; rule: {v['rule']}")
+    oh = tm["overhead_mean_tick"]
+    own = tm["own_memory_mib"]
+    console.print(f"tracemalloc on from tick {tm['started_at_tick']}: mean tick "
+                  f"{'n/a' if oh is None else f'{oh:+.0%}'} vs the untraced warm-up window "
+                  f"(different ticks: a rough estimate), its own memory "
+                  f"{'n/a' if own is None else f'{own:.1f}'} MiB (in RSS); RSS from "
+                  f"{result['rss_source']}")
+    if result["top_growth_second_half"]:
+        console.print("top tracemalloc growth over the second half: " + "; ".join(
+            f"{g['where']} {g['size_diff_kib']:+.1f} KiB" for g in
+            result["top_growth_second_half"][:5]), highlight=False)
+    console.print(f"outcomes {result['outcomes']}; faults {result['faults_injected']}; "
+                  f"errors {len(result['errors'])}; wall {result['wall_s']:.1f} s",
+                  highlight=False)
+    result["tables"] = {table.title: {"columns": table.columns, "rows": table.rows}}
+    if out_dir is not None:
+        write_json(out_dir, "soak", result)
+        plot(result, out_dir / "soak.png")
+        console.print(f"wrote {out_dir / 'soak.json'} and {out_dir / 'soak.png'}")
+    return result
+
+
+def plot(result: dict[str, Any], path: Path) -> Path:
+    """RSS and tracemalloc vs tick; latency percentiles vs tick."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    w = result["windows"]
+    t = [x["tick"] for x in w]
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4))
+    ax1.plot(t, [x["rss_mib"] for x in w], "o-", ms=3, label="RSS")
+    ax1.set_xlabel("tick")
+    ax1.set_ylabel("RSS [MiB]")
+    ax1b = ax1.twinx()
+    tt = [x["tick"] for x in w if x["traced_mib"] is not None]
+    ax1b.plot(tt, [x["traced_mib"] for x in w if x["traced_mib"] is not None], "s-", ms=3,
+              color="C1", label="tracemalloc current")
+    ax1b.set_ylabel("tracemalloc current [MiB]")
+    ax1.set_title(f"memory — {result['verdict']['text']}", fontsize=9)
+    lines = ax1.get_legend_handles_labels()[0] + ax1b.get_legend_handles_labels()[0]
+    ax1.legend(lines, ["RSS", "tracemalloc current"], fontsize=8, loc="lower right")
+    for key in ("p50_ms", "p95_ms", "p99_ms", "max_ms"):
+        ax2.plot(t, [x[key] for x in w], label=key.split("_")[0])
+    ax2.set_yscale("log")
+    ax2.set_xlabel("tick")
+    ax2.set_ylabel("tick latency [ms]")
+    ax2.legend(fontsize=8)
+    fig.suptitle(f"bench soak: {result['ticks']} ticks on {result['world']}")
+    return save_figure(fig, path)
