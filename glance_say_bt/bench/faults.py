@@ -347,17 +347,12 @@ def _run(spec: RunSpec, out: dict[str, Any]) -> None:
     from glance_say_bt.dialogue.io import ScriptedDialogue
     from glance_say_bt.faults import (
         FaultLog,
-        FaultyDialogue,
-        FaultyEgo,
-        FaultyGaze,
-        FaultyRobot,
         StopInjector,
         WorldFaults,
-        px_per_deg,
+        faulty_inputs,
     )
     from glance_say_bt.registry import PrimitiveContext
     from glance_say_bt.safety_monitor import SafetyMonitor
-    from glance_say_bt.sim.gaze import EgoCamera
     from glance_say_bt.testing import EgoView, Look, ScriptedUser
     from glance_say_bt.trees.root import Session
 
@@ -384,17 +379,15 @@ def _run(spec: RunSpec, out: dict[str, Any]) -> None:
 
             maybe_make_unreachable(scene, case.target, config, r_world, log)
     before = _before(scene)
-    robot = FaultyRobot(raw_robot, config, r_robot, log, clock=clock)
-    monitor = SafetyMonitor(robot, scene, clock)  # it reads the arm through the faults
     looks = [Look(0.2, case.glance_first), Look(0.8, case.look)] if case.glance_first \
         else [Look(0.3, case.look)]
     user = ScriptedUser(looks, rng=r_user)
     inner = ScriptedDialogue(clock, script=[(1.5, case.commands[0])],
                              replies=list(case.replies), reply_delay_s=1.0)
-    talk = FaultyDialogue(inner, config, r_talk, log, clock)
-    ego_view = EgoView()
-    gaze = FaultyGaze(user, config, r_gaze, log, px_per_deg(EgoCamera().px_per_rad))
-    ego = FaultyEgo(ego_view, config, r_ego, log, clock=clock)
+    faulty = faulty_inputs(config, log, clock, (r_robot, r_talk, r_gaze, r_ego),
+                           robot=raw_robot, dialogue=inner, gaze=user, ego=EgoView())
+    robot, talk, gaze, ego = faulty.robot, faulty.dialogue, faulty.gaze, faulty.ego
+    monitor = SafetyMonitor(robot, scene, clock)  # it reads the arm through the faults
     ctx = PrimitiveContext(monitor.wrap(robot), scene, clock, settings) if settings is not None \
         else PrimitiveContext(monitor.wrap(robot), scene, clock)
     session = Session.create(ctx, monitor.wrap_dialogue(talk), ego, gaze, matcher=MATCHER,

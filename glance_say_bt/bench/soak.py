@@ -101,16 +101,11 @@ def _build(world: str, seed: int) -> tuple[Any, Any, Any, Any, tuple[tuple[str, 
     from glance_say_bt.faults import (
         FaultConfig,
         FaultLog,
-        FaultyDialogue,
-        FaultyEgo,
-        FaultyGaze,
-        FaultyRobot,
         StopInjector,
         WorldFaults,
-        px_per_deg,
+        faulty_inputs,
     )
     from glance_say_bt.registry import PrimitiveContext
-    from glance_say_bt.sim.gaze import EgoCamera
     from glance_say_bt.sim.scripted_user import AnsweringDialogue, FollowingGaze
     from glance_say_bt.testing import EgoView
     from glance_say_bt.trees.root import Session
@@ -135,12 +130,11 @@ def _build(world: str, seed: int) -> tuple[Any, Any, Any, Any, tuple[tuple[str, 
         cycle = KINEMATIC_CYCLE
     else:
         raise ValueError(f"world must be 'twin' or 'kinematic', got {world!r}")
-    robot = FaultyRobot(raw, config, rngs[0], log, clock=clock)
     user = FollowingGaze(rngs[1])
     dialogue = AnsweringDialogue(clock, reply_delay_s=0.7)
-    talk = FaultyDialogue(dialogue, config, rngs[2], log, clock)
-    gaze = FaultyGaze(user, config, rngs[3], log, px_per_deg(EgoCamera().px_per_rad))
-    ego = FaultyEgo(EgoView(), config, rngs[4], log, clock=clock)
+    faulty = faulty_inputs(config, log, clock, (rngs[0], rngs[2], rngs[3], rngs[4]),
+                           robot=raw, dialogue=dialogue, gaze=user, ego=EgoView())
+    robot, talk, gaze, ego = faulty.robot, faulty.dialogue, faulty.gaze, faulty.ego
     ctx = PrimitiveContext(robot, scene, clock, settings) if settings is not None \
         else PrimitiveContext(robot, scene, clock)
     session = Session.create(ctx, talk, ego, gaze, matcher="keyword")

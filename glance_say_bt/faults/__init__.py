@@ -46,6 +46,7 @@ from glance_say_bt.faults.log import FaultEvent, FaultLog
 from glance_say_bt.faults.robot import FaultyRobot
 from glance_say_bt.faults.speech import CONFUSIONS, FaultyDialogue
 from glance_say_bt.faults.stops import StopInjector, running_leaf_names, running_names
+from glance_say_bt.faults.wiring import FaultyInputs, faulty_inputs
 from glance_say_bt.faults.world import (
     WorldFaults,
     make_unreachable,
@@ -65,9 +66,11 @@ __all__ = [
     "FaultyDialogue",
     "FaultyEgo",
     "FaultyGaze",
+    "FaultyInputs",
     "FaultyRobot",
     "StopInjector",
     "WorldFaults",
+    "faulty_inputs",
     "make_unreachable",
     "maybe_make_unreachable",
     "movable_objects",
