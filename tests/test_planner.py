@@ -125,7 +125,7 @@ def test_held_and_stacked_together_in_the_right_order() -> None:
     ctx = make_ctx(MockScene.stack("cup", "box", "block"))
     ctx.scene.place("block", on="table", pose=ctx.scene.free_spot("block", (0.05, 0.05, 0.05)))
     hold(ctx, "block")
-    node = plan("pour", {"x": "cup", "y": "cup"}, ctx, max_depth=4)  # plan only, not run
+    node = plan("pick", {"x": "cup"}, ctx, max_depth=4)  # plan only, not run
     assert node.describe().startswith("put block down at a free spot; move box to a free spot")
 
 
@@ -376,3 +376,9 @@ def test_a_held_object_is_set_down_to_empty_a_container_first() -> None:
     assert actions(node) == ["put_down(block)", "relocate(cup)", "pick(block)",
                              "put(block, bowl)"]
     assert_in(ctx.scene, "block", "bowl")
+
+
+def test_a_command_naming_one_object_twice_is_refused_with_the_reason() -> None:
+    ctx = make_ctx(MockScene.standard())
+    with pytest.raises(ValueError, match="swap needs different objects, but names cup twice"):
+        plan("swap", {"a": "cup", "b": "cup"}, ctx)
