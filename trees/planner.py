@@ -702,31 +702,29 @@ class _Expander:
     ) -> Behaviour:
         """Take the solid things out of container ``box`` (to free spots beside it) so
         that what is to go in finds room."""
-        moves = [
-            self.action(_RELOCATE, {"x": obj}, depth=depth, stack=stack,
-                        because=f"room in {box}")
-            for obj in inside
-        ]
-        for obj in inside:
-            self.belief.facts[_atom("in", obj, box)] = False
-        if len(moves) == 1:
-            return moves[0]
-        return py_trees.composites.Sequence(name=f"empty {box}", memory=True, children=moves)
+        return self._relocate_all(inside, "in", box, f"empty {box}", f"room in {box}",
+                                  depth, stack)
 
     def clear_all(
         self, tops: list[str], target: str, depth: int, stack: tuple[Literal, ...]
     ) -> Behaviour:
-        moves = [
-            self.action(_RELOCATE, {"x": top, "of": target}, depth=depth, stack=stack,
-                        because=f"clear({target})")
-            for top in tops
-        ]
-        for top in tops:
-            self.belief.facts[_atom("on", top, target)] = False
+        """Move what stands on ``target`` away, leaving room for the grasps of ``target``."""
+        return self._relocate_all(tops, "on", target, f"clear {target}", f"clear({target})",
+                                  depth, stack, of=target)
+
+    def _relocate_all(self, objs: list[str], predicate: str, holder: str, name: str,
+                      because: str, depth: int, stack: tuple[Literal, ...], of: str = ""
+                      ) -> Behaviour:
+        """Relocate each of ``objs`` (out of the way of ``of``'s grasps where given) and
+        believe them no longer ``predicate(obj, holder)``."""
+        params = {"of": of} if of else {}
+        moves = [self.action(_RELOCATE, {"x": obj, **params}, depth=depth, stack=stack,
+                             because=because) for obj in objs]
+        for obj in objs:
+            self.belief.facts[_atom(predicate, obj, holder)] = False
         if len(moves) == 1:
             return moves[0]
-        return py_trees.composites.Sequence(name=f"clear {target}", memory=True, children=moves)
-
+        return py_trees.composites.Sequence(name=name, memory=True, children=moves)
 
 def _is_str(spec: PrimitiveSpec, name: str) -> bool:
     return any(p.name == name and p.type is str for p in spec.params)

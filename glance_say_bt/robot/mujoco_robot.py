@@ -773,22 +773,21 @@ class MujocoRobot:
         assert goal is not None
         pos = self.data.site_xpos[self._site]
         dist = float(np.linalg.norm(pos - np.asarray(goal.pos_m)))
-        if dist > self.pos_tol_m and t - self._traj_end_s < self.settle_timeout_s:
+        timed_out = t - self._traj_end_s >= self.settle_timeout_s
+        if dist > self.pos_tol_m and not timed_out:
             return
         rot = self.data.site_xmat[self._site].reshape(3, 3)
         angle = quat_angle_rad(matrix_to_quat(rot), goal.quat_xyzw)
         speed = float(np.max(np.abs(self.data.qvel[self._dadr])))
-        if dist <= self.pos_tol_m and angle <= self.angle_tol_rad:
-            if speed <= self.settle_speed_radps:
-                self._status, self._goal = GoalStatus.SUCCEEDED, None
-                self._mode = "hold"
-            return
-        if t - self._traj_end_s >= self.settle_timeout_s:
+        tol_m = self.settled_tol_m if timed_out else self.pos_tol_m
+        if dist <= tol_m and angle <= self.angle_tol_rad and speed <= self.settle_speed_radps:
+            self._status, self._goal = GoalStatus.SUCCEEDED, None
             self._mode = "hold"
-            if (dist <= self.settled_tol_m and angle <= self.angle_tol_rad
-                    and speed <= self.settle_speed_radps):
-                self._status, self._goal = GoalStatus.SUCCEEDED, None
-                return
+            return
+        if dist <= self.pos_tol_m and angle <= self.angle_tol_rad:
+            return  # there, still settling
+        if timed_out:
+            self._mode = "hold"
             self._fail(
                 f"the arm stopped {dist * 1e3:.0f} mm / {angle:.2f} rad from the goal "
                 f"{fmt_m(goal.pos_m)} m (blocked by contact?)",
