@@ -93,7 +93,7 @@ from glance_say_bt.primitives.leaves import carried
 from glance_say_bt.robot.backend import GoalStatus, RobotBackend
 from glance_say_bt.robot.trajectory import JointLimits
 from glance_say_bt.spatial import Pose, footprint_contains, quat_to_matrix
-from glance_say_bt.topology.scene_graph import SceneGraph
+from glance_say_bt.topology.scene_graph import SceneGraph, SceneObject
 from glance_say_bt.trees import keys
 
 MOTION_COMMANDS = ("move_to", "move_velocity", "home", "open_gripper", "close_gripper")
@@ -240,14 +240,19 @@ def _positive(name: str, value: float) -> float:
     return value
 
 
+def bottom_z_m(obj: SceneObject) -> float:
+    """The height of the lowest point of ``obj``'s box, as it is turned."""
+    rot = quat_to_matrix(obj.pose.quat_xyzw)
+    half_z = float(np.abs(rot[2, :]) @ (np.asarray(obj.size_m) / 2.0))
+    return float(obj.pose.pos_m[2]) - half_z
+
+
 def gap_to_surface_m(scene: SceneGraph, obj_id: str) -> tuple[float | None, str | None]:
     """How far the bottom of ``obj_id`` is above the highest top (of a support or another
     object, not one it carries) whose footprint contains its centre, and that node's id;
     ``(None, None)`` when nothing is under it. Negative: resting in or sunk into it."""
     obj = scene.object(obj_id)
-    rot = quat_to_matrix(obj.pose.quat_xyzw)
-    half_z = float(np.abs(rot[2, :]) @ (np.asarray(obj.size_m) / 2.0))
-    bottom_m = float(obj.pose.pos_m[2]) - half_z
+    bottom_m = bottom_z_m(obj)
     xy = np.asarray(obj.pose.pos_m[:2], dtype=float)
     exclude = carried(scene, obj_id)
     best: tuple[float, str] | None = None

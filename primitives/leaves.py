@@ -105,6 +105,12 @@ DEFAULT_SETTINGS: dict[str, float] = {
 
 _OBJ = PortInformation(str, description="object id in the scene graph")
 
+#: a watched object (see ``PrimitiveLeaf.WATCHED_PORTS``) that moves this far has moved:
+#: below the 4 cm a person moves a thing by, above the nudge of closing fingers
+TARGET_MOVED_M = 0.03
+#: the held object has slipped once it is this far from where it sat in the hand
+SLIPPED_M = 0.02
+
 
 def setting(ctx: PrimitiveContext, name: str) -> float:
     """A tunable from ``ctx.settings``, else :data:`DEFAULT_SETTINGS`."""
@@ -703,6 +709,10 @@ class PrimitiveLeaf(PortsMixin, py_trees.behaviour.Behaviour):
         self._error: str | None = None
         self._moves: list[tuple[Pose, float, str]] = []
         self._goal_active = False
+        self._watched: dict[str, Pose] = {}
+        self._held_in_tcp: tuple[str, Pose] | None = None
+        #: the last failure means the scene is not as planned (the plan re-expands)
+        self.recoverable = False
 
     @classmethod
     def _coerce(cls, port: str, value: Any) -> Any:
@@ -758,11 +768,13 @@ class PrimitiveLeaf(PortsMixin, py_trees.behaviour.Behaviour):
 
     def initialise(self) -> None:
         self._error, self._moves, self._goal_active = None, [], False
+        self._watched, self._held_in_tcp, self.recoverable = {}, None, False
         if self.ctx is None:
             self._error = f"{self.name}: no PrimitiveContext was given (ctx=None)"
             return
         try:
             self._ensure_ports()
+            self._watch()
             self._error = self.start()
         except (NoDataAvailable, KeyError, ValueError, TypeError, RobotError) as exc:
             self._error = f"{self.name} cannot start: {exc}".replace("\n", " ")
@@ -771,10 +783,57 @@ class PrimitiveLeaf(PortsMixin, py_trees.behaviour.Behaviour):
         if self._error is not None:
             self.feedback_message = self._error
             return Status.FAILURE
+        changed = self.scene_deviation()
+        if changed is not None:
+            # terminate(FAILURE) stops the arm; the plan re-expands from the scene as it is
+            self.feedback_message, self.recoverable = changed, True
+            return Status.FAILURE
         status = self.poll()
         if status != Status.RUNNING:
             self._goal_active = False
         return status
+
+    # --- watching the scene while the leaf runs ---------------------------------------------
+    #: input ports naming objects whose pose the leaf's goal is computed from: if one moves
+    #: :data:`TARGET_MOVED_M` or leaves the scene while the leaf runs (a person moved it), the
+    #: leaf fails ``recoverable`` and the plan re-expands, instead of the hand closing where
+    #: the object was
+    WATCHED_PORTS: ClassVar[tuple[str, ...]] = ()
+    #: the leaf opens the hand on purpose; every other leaf that starts holding an object
+    #: fails ``recoverable`` the tick it slips :data:`SLIPPED_M` out of the hand
+    LETS_GO: ClassVar[bool] = False
+
+    def _watch(self) -> None:
+        scene, robot = self.scene, self.robot
+        held = robot.holding()
+        if held is not None and not self.LETS_GO and scene.has(held):
+            self._held_in_tcp = (held, robot.ee_pose().inverse().compose(
+                scene.object(held).pose))
+        supports = {s.id for s in scene.supports()}
+        for port in self.WATCHED_PORTS:
+            value = self.port(port)
+            if isinstance(value, str) and value != held and value not in supports \
+                    and scene.has(value):
+                self._watched[value] = scene.object(value).pose
+
+    def scene_deviation(self) -> str | None:
+        """Why the scene is no longer the one this leaf started in (the held object slipped
+        out of the hand, a watched object moved or vanished), or ``None``."""
+        scene = self.scene
+        what = self.feedback_message or self.name
+        if self._held_in_tcp is not None:
+            held, in_tcp = self._held_in_tcp
+            if self.robot.holding() != held:
+                sits = self.robot.ee_pose().compose(in_tcp)
+                if not scene.has(held) or scene.object(held).pose.distance_m(sits) > SLIPPED_M:
+                    return f"{held} slipped out of the gripper while {what}"
+        for oid, pose in self._watched.items():
+            if not scene.has(oid):
+                return f"{oid} is no longer in the scene (while {what})"
+            moved_m = scene.object(oid).pose.distance_m(pose)
+            if moved_m > TARGET_MOVED_M:
+                return f"{oid} moved {moved_m * 100:.0f} cm while {what}"
+        return None
 
     def terminate(self, new_status: Status) -> None:
         if (
@@ -894,6 +953,7 @@ class MoveToPregrasp(PrimitiveLeaf):
 
     INPUT_PORTS: ClassVar = {"obj": _OBJ, "grasp": _GRASP}
     OUTPUT_PORTS: ClassVar = {}
+    WATCHED_PORTS: ClassVar = ("obj",)
 
     def start(self) -> str | None:
         obj_id = self.port("obj")
@@ -935,6 +995,7 @@ class Approach(PrimitiveLeaf):
 
     INPUT_PORTS: ClassVar = {"obj": _OBJ, "grasp": _GRASP}
     OUTPUT_PORTS: ClassVar = {}
+    WATCHED_PORTS: ClassVar = ("obj",)
 
     def start(self) -> str | None:
         obj_id = self.port("obj")
@@ -1072,6 +1133,7 @@ class PlaceAt(PrimitiveLeaf):
                                        default_value=-1.0),
     }
     OUTPUT_PORTS: ClassVar = {}
+    WATCHED_PORTS: ClassVar = ("target",)
     VERB: ClassVar = "placing"
     #: into a container: at the spot its solid contents leave free (SceneGraph.spot_in)
     BESIDE_CONTENTS: ClassVar = True
@@ -1083,6 +1145,7 @@ class PlaceAt(PrimitiveLeaf):
     def start(self) -> str | None:
         held = self.robot.holding()
         if held is None:
+            self.recoverable = True  # the plan had it held: it slipped out between leaves
             return f"{self.name}: nothing is held to place"
         obj = self._object(held)
         target = self.port("target")
@@ -1189,10 +1252,12 @@ class PourOver(PrimitiveLeaf):
                                      default_value=2.0),
     }
     OUTPUT_PORTS: ClassVar = {}
+    WATCHED_PORTS: ClassVar = ("target",)
 
     def start(self) -> str | None:
         held = self.robot.holding()
         if held is None:
+            self.recoverable = True
             return f"{self.name}: nothing is held to pour"
         cup = self._object(held)
         target = self.port("target")
@@ -1302,6 +1367,7 @@ class OpenGripper(PrimitiveLeaf):
 
     INPUT_PORTS: ClassVar = {}
     OUTPUT_PORTS: ClassVar = {}
+    LETS_GO: ClassVar = True
 
     def start(self) -> str | None:
         self.feedback_message = "opening the gripper"
@@ -1353,13 +1419,14 @@ class CloseGripper(PrimitiveLeaf):
 
 class Grasp(CloseGripper):
     """Closes the fingers on ``obj`` and checks the robot holds it (not nothing, not
-    another object)."""
+    another object); a miss because ``obj`` moved away meanwhile is ``recoverable``."""
 
     INPUT_PORTS: ClassVar = {"obj": _OBJ}
 
     def start(self) -> str | None:
         obj_id = self.port("obj")
         self._object(obj_id)
+        self._at = self.scene.object(obj_id).pose
         self.feedback_message = f"grasping {obj_id}"
         self.robot.close_gripper()
         return None
@@ -1373,6 +1440,13 @@ class Grasp(CloseGripper):
             self.feedback_message = f"grasp of {obj_id} failed: fingers closed on nothing"
         else:
             self.feedback_message = f"grasp of {obj_id} failed: holding {held} instead"
+        if not self.scene.has(obj_id):
+            self.recoverable = True
+        else:
+            moved_m = self.scene.object(obj_id).pose.distance_m(self._at)
+            if moved_m > TARGET_MOVED_M:
+                self.feedback_message += f" ({obj_id} moved {moved_m * 100:.0f} cm)"
+                self.recoverable = True
         return Status.FAILURE
 
 

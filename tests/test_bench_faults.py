@@ -97,3 +97,30 @@ def test_the_cli_exit_code_says_whether_crashes_and_violations_are_zero(
     assert main(argv) == code
     assert calls[0]["runs"] == 7 and calls[0]["jobs"] == 1 and calls[0]["seed"] == 3
     assert calls[0]["quick"] is True
+
+
+def test_an_object_on_the_floor_is_dropped_not_in_mid_air_and_is_named() -> None:
+    import dataclasses
+
+    from glance_say_bt.robot.kinematic import KinematicRobot
+    from glance_say_bt.spatial import Pose
+    from glance_say_bt.testing import MockScene
+
+    scene = MockScene.standard()
+    robot = KinematicRobot(scene)
+    case = faults.KIN_CASES["pick"]
+    assert faults.safe_end(robot, scene, case, "done") == (True, "safe")
+    can = scene.object("can")
+    floor_z = -0.75
+    on_floor = Pose((1.3, 0.5, floor_z + can.size_m[2] / 2), can.pose.quat_xyzw)
+    scene.remove_object("can")  # the twin's sync: fallen off the table, no relation
+    scene.add_object(dataclasses.replace(can, pose=on_floor))
+    assert scene.relation_of("can") is None
+    ok, why = faults.safe_end(robot, scene, case, "done")  # no floor known: on nothing
+    assert not ok and "can is on nothing" in why
+    ok, why = faults.safe_end(robot, scene, case, "done", floor_z_m=floor_z)
+    assert ok and why == "safe (can dropped to the floor)"
+    # in mid-air over the floor is not dropped
+    scene.set_pose("can", dataclasses.replace(on_floor, pos_m=(1.3, 0.5, floor_z + 0.2)))
+    ok, why = faults.safe_end(robot, scene, case, "done", floor_z_m=floor_z)
+    assert not ok and "can is on nothing" in why

@@ -30,7 +30,7 @@ from glance_say_bt.spatial import Pose
 from glance_say_bt.topology.relations import STATIC_PREDICATES, parse_conditions
 from glance_say_bt.trees import keys
 from glance_say_bt.trees.arm import ArmGoalLeaf, GoHome, SetDownHeld
-from glance_say_bt.trees.planner import plan, release_blackboards
+from glance_say_bt.trees.planner import NoPlan, PlanNode, plan, release_blackboards
 from glance_say_bt.trees.sensing import read
 from glance_say_bt.trees.shared_control import CommitToTarget, await_command
 
@@ -111,7 +111,9 @@ class CommandIsComplete(BlackboardLeaf):
 class Clarify(BlackboardLeaf):
     """Asks the matcher's question, waits for the answer and matches again with both.
 
-    FAILURE (the robot says it did not understand) after ``max_questions`` questions.
+    FAILURE (the robot says it did not understand) after ``max_questions`` questions, and
+    when no answer comes within ``answer_timeout_s`` of a question (on ``clock``; without a
+    clock it waits as long as it takes).
     """
 
     READS = (keys.RANKED, keys.CONFIDENCE, keys.HISTORY)
@@ -124,11 +126,16 @@ class Clarify(BlackboardLeaf):
         dialogue: DialogueIO,
         max_questions: int = 2,
         name: str = "Clarify",
+        *,
+        clock: Clock | None = None,
+        answer_timeout_s: float = 20.0,
     ):
         super().__init__(name)
         self.matcher, self.ctx, self.dialogue = matcher, ctx, dialogue
         self.max_questions = max_questions
+        self.clock, self.answer_timeout_s = clock, float(answer_timeout_s)
         self.asked = 0
+        self._asked_at_s = 0.0
 
     def initialise(self) -> None:
         self.asked = 0
@@ -139,11 +146,18 @@ class Clarify(BlackboardLeaf):
         question = match.question if match and match.question else "What should I do?"
         self.dialogue.say(question)
         self.asked += 1
+        self._asked_at_s = self.clock.now_s() if self.clock is not None else 0.0
         self.feedback_message = f"asked: {question}"
 
     def update(self) -> Status:
         utterance = self.take_utterance()
         if utterance is None:
+            if self.clock is not None and \
+                    self.clock.now_s() - self._asked_at_s > self.answer_timeout_s:
+                self.dialogue.say("I did not hear an answer. Tell me again when you are ready.")
+                self.bb.set(keys.OUTCOME, "not understood: no answer")
+                self.feedback_message = f"no answer within {self.answer_timeout_s:g} s"
+                return Status.FAILURE
             return Status.RUNNING
         previous: CommandMatch | None = read(self.bb, keys.COMMAND)
         snapshot = self.intent_snapshot()
@@ -355,8 +369,7 @@ class ExecuteCommand(py_trees.composites.Sequence):
             node = plan(match.primitive, dict(match.params), self.ctx, registry=self.registry)
             node.prepare()
         except (KeyError, ValueError) as exc:
-            node = py_trees.behaviours.Failure(name="NoPlan")
-            node.feedback_message = str(exc)
+            node = NoPlan(str(exc))
         self.add_child(node)
         self.current_child = node
         self.feedback_message = f"executing {match.describe(self.ctx.scene)}"
@@ -388,6 +401,77 @@ class ExecuteCommand(py_trees.composites.Sequence):
             if node.status == Status.FAILURE and node.feedback_message and node is not self:
                 return node.feedback_message
         return "the plan failed"
+
+    def goal_lost(self) -> str | None:
+        """After a done command: why its goal no longer holds in the scene (the picked
+        object slipped out of the hand on the way home), in words; ``None`` while it holds
+        or when there is no plan to judge it by."""
+        node = self.children[0] if self.children else None
+        if not isinstance(node, PlanNode):
+            return None
+        for cond in node.goal_conditions():
+            try:
+                if cond.holds(self.ctx.scene):
+                    continue
+            except KeyError as exc:
+                return f"{cond} cannot be judged: {exc.args[0]}"
+            held = [lit.atom.arg_ids[0] for lit in cond.literals()
+                    if lit.atom.predicate == "holding" and not lit.negated]
+            if held:
+                return f"{held[0]} slipped out of the gripper"
+            return f"{cond} no longer holds"
+        return None
+
+
+class KeepGoal(py_trees.decorators.Decorator):
+    """Runs the command and the move home after it (its child, a sequence ending in the
+    home move), then checks the command's goal still holds. When it was lost on the way
+    (the picked object slipped out of the hand), the robot says so and runs the command
+    again from the scene as it is now — a fresh plan, so it picks the object up from where
+    it fell — at most ``max_retries`` times; then FAILURE with the reason (outcome
+    ``failed: ...``, and the user is told). The plan's own re-planning covers losses while
+    it runs; this covers the carry home, which is outside the plan."""
+
+    def __init__(self, execute: ExecuteCommand, child: py_trees.behaviour.Behaviour,
+                 dialogue: DialogueIO, *, max_retries: int = 2, name: str = "KeepGoal"):
+        super().__init__(name=name, child=child)
+        self.execute, self.dialogue, self.max_retries = execute, dialogue, int(max_retries)
+        self.retries = 0
+        self.bb = self.attach_blackboard_client(name)
+        self.bb.register_key(keys.OUTCOME, access=Access.WRITE)
+
+    def initialise(self) -> None:
+        self.retries = 0
+
+    def update(self) -> Status:
+        status = self.decorated.status
+        if status != Status.SUCCESS:
+            self.feedback_message = self.decorated.feedback_message
+            return status
+        lost = self.execute.goal_lost()
+        if lost is None:
+            self.feedback_message = "goal holds"
+            return Status.SUCCESS
+        if self.retries >= self.max_retries:
+            self.feedback_message = f"{lost}, again after {self.retries} tries"
+            self.bb.set(keys.OUTCOME, f"failed: {self.feedback_message}")
+            self.dialogue.say(f"Sorry, I could not do that: {self.feedback_message}.")
+            return Status.FAILURE
+        self.retries += 1
+        self.feedback_message = f"{lost}: trying again ({self.retries}/{self.max_retries})"
+        self.dialogue.say(f"Oops, {lost}. I will try again.")
+        self.decorated.stop(Status.INVALID)  # the next tick plans afresh
+        return Status.RUNNING
+
+
+def execute_and_home(ctx: PrimitiveContext, registry: PrimitiveRegistry, dialogue: DialogueIO,
+                     home_name: str = "HomeAfterTask") -> KeepGoal:
+    """``ExecuteCommand`` then ``GoHome(home_name)``, the goal kept on the way
+    (:class:`KeepGoal`): how every front-end runs a confirmed command."""
+    execute = ExecuteCommand(ctx, registry, dialogue)
+    run = py_trees.composites.Sequence("ExecuteAndHome", memory=True,
+                                       children=[execute, GoHome(ctx, name=home_name)])
+    return KeepGoal(execute, run, dialogue)
 
 
 class ResetIntent(BlackboardLeaf):
@@ -474,7 +558,7 @@ def confirmation_subtree(
 
     understood = py_trees.composites.Selector("Understood", memory=True)
     understood.add_children(
-        [CommandIsComplete("CommandIsComplete"), Clarify(matcher, ctx, dialogue)]
+        [CommandIsComplete("CommandIsComplete"), Clarify(matcher, ctx, dialogue, clock=clock)]
     )
     confirmed = py_trees.composites.Selector("Confirmed", memory=True)
     confirmed.add_children([offer(0), offer(1)])
@@ -485,8 +569,7 @@ def confirmation_subtree(
             understood,
             ChooseCandidates(ctx, dialogue, registry=registry),
             confirmed,
-            ExecuteCommand(ctx, registry, dialogue),
-            GoHome(ctx, name="HomeAfterTask"),
+            execute_and_home(ctx, registry, dialogue, "HomeAfterTask"),
             ResetIntent("ResetAfterTask"),
         ]
     )

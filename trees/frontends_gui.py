@@ -40,10 +40,10 @@ from glance_say_bt.trees.arm import ArmGoalLeaf, GoHome, SetDownHeld
 from glance_say_bt.trees.dialogue import (
     BlackboardLeaf,
     ChooseCandidates,
-    ExecuteCommand,
     OfferCandidate,
     ResetIntent,
     SetOutcome,
+    execute_and_home,
 )
 from glance_say_bt.trees.frontends import (
     BUTTON_PREFIX,
@@ -447,8 +447,8 @@ class MRGuiFrontEnd(FrontEnd):
             ButtonIsNot(ACTION, CANCEL, "cancelled"),
             destination,
             BuildCommand(registry, dialogue, SELECTED),
-            ExecuteCommand(ctx, registry, dialogue),
-            *_home_and_reset(ctx, "AfterTask"),
+            execute_and_home(ctx, registry, dialogue, "HomeAfterTask"),
+            ResetIntent("ResetAfterTask"),
         ])
         handle = py_trees.composites.Selector("HandleSelection", memory=True)
         handle.add_children([attempt, _give_up(ctx, "cancelled")])
@@ -612,8 +612,8 @@ class WithoutSpeechFrontEnd(FrontEnd):
             BuildCommand(registry, dialogue, SELECTED),
             ChooseCandidates(ctx, dialogue, registry=registry),
             confirmed,
-            ExecuteCommand(ctx, registry, dialogue),
-            *_home_and_reset(ctx, "AfterTask"),
+            execute_and_home(ctx, registry, dialogue, "HomeAfterTask"),
+            ResetIntent("ResetAfterTask"),
         ])
         handle = py_trees.composites.Selector("HandleCommand", memory=True)
         handle.add_children([attempt, _give_up(ctx, "declined")])
@@ -866,8 +866,8 @@ class FreeViewFrontEnd(FrontEnd):
         attempt.add_children([
             UntilCommand(step, name="Teleop"),
             PutBackForPour(ctx, apply.spots),
-            ExecuteCommand(ctx, registry, dialogue),
-            *_home_and_reset(ctx, "AfterTask"),
+            execute_and_home(ctx, registry, dialogue, "HomeAfterTask"),
+            ResetIntent("ResetAfterTask"),
         ])
         handle = py_trees.composites.Selector("HandleTeleop", memory=True)
         handle.add_children([attempt, _give_up(ctx, "failed")])

@@ -29,13 +29,13 @@ from glance_say_bt.trees.dialogue import (
     ChooseCandidates,
     Clarify,
     CommandIsComplete,
-    ExecuteCommand,
     HearCommand,
     OfferCandidate,
     ResetIntent,
     SayLine,
     SetOutcome,
     confirmation_subtree,
+    execute_and_home,
 )
 from glance_say_bt.trees.frontends import (
     BUTTON_PREFIX,
@@ -155,7 +155,8 @@ class FamHriFrontEnd(FrontEnd):
         control whatever mode is passed (the robot waits for the determined target)."""
         understood = py_trees.composites.Selector("FamUnderstood", memory=True)
         understood.add_children(
-            [CommandIsComplete("FamCommandIsComplete"), Clarify(matcher, ctx, dialogue)]
+            [CommandIsComplete("FamCommandIsComplete"),
+             Clarify(matcher, ctx, dialogue, clock=clock)]
         )
         attempt = py_trees.composites.Sequence("FamAttempt", memory=True)
         attempt.add_children([
@@ -163,8 +164,7 @@ class FamHriFrontEnd(FrontEnd):
             FusionDelay(clock, self.fusion_latency_s),
             ChooseCandidates(ctx, dialogue, registry=registry),
             OfferCandidate(0, name="FamBestCandidate"),
-            ExecuteCommand(ctx, registry, dialogue),
-            GoHome(ctx, name="FamHomeAfterTask"),
+            execute_and_home(ctx, registry, dialogue, "FamHomeAfterTask"),
             ResetIntent("FamResetAfterTask"),
         ])
         handle = py_trees.composites.Selector("FamHandleCommand", memory=True)
@@ -378,8 +378,7 @@ class GlanceGazeFrontEnd(FrontEnd):
         attempt = py_trees.composites.Sequence("GlanceAttempt", memory=True)
         attempt.add_children([
             InferAction(ctx, registry),
-            ExecuteCommand(ctx, registry, dialogue),
-            GoHome(ctx, name="GlanceHomeAfterTask"),
+            execute_and_home(ctx, registry, dialogue, "GlanceHomeAfterTask"),
             ResetIntent("GlanceResetAfterTask"),
         ])
         handle = py_trees.composites.Selector("GlanceHandle", memory=True)

@@ -380,6 +380,13 @@ class PlanNode(py_trees.decorators.Decorator):
         tree.parent = self
         self.decorated, self.children = tree, [tree]
 
+    def goal_conditions(self) -> tuple[Condition, ...]:
+        """The goal primitive's postconditions, bound to this command's parameters."""
+        try:
+            return bind_all(parse_conditions(self.spec.post), self.params)
+        except ValueError:
+            return ()
+
     def describe(self) -> str:
         """The planned steps in words ("move box to a free spot; pour cup into bowl"), or
         the reason there is no plan; expands first if it never has."""

@@ -62,7 +62,8 @@ SAFE_END_RULE = (
     "gripper is empty (an arm waiting for a command where shared control left it); it holds "
     "nothing, unless a pick/grasp came to 'done' and it holds that object at home; and every "
     "other object rests on a support or object (a relation in the scene graph, its bottom "
-    "within 2 cm of the surface under it): nothing held or left in mid-air"
+    "within 2 cm of the surface under it) or, fallen off the table, on the floor (its bottom "
+    "within 2 cm of it; counted as dropped): nothing held or left in mid-air"
 )
 
 PRIMITIVES = ("pick", "put", "pour", "swap", "grasp", "push", "move", "rotate")
@@ -213,12 +214,15 @@ def _before(scene: Any) -> dict[str, Any]:
     return out
 
 
-def safe_end(robot: Any, scene: Any, case: Case, outcome: str | None) -> tuple[bool, str]:
-    """:data:`SAFE_END_RULE` on the world now; ``(ok, why)``."""
+def safe_end(robot: Any, scene: Any, case: Case, outcome: str | None, *,
+             floor_z_m: float | None = None) -> tuple[bool, str]:
+    """:data:`SAFE_END_RULE` on the world now; ``(ok, why)``. ``floor_z_m``: the floor's
+    height where the world has one (the twin); objects resting on it are dropped, not in
+    mid-air, and named in ``why``."""
     from glance_say_bt.robot.backend import GoalStatus
-    from glance_say_bt.safety_monitor import gap_to_surface_m
+    from glance_say_bt.safety_monitor import bottom_z_m, gap_to_surface_m
 
-    problems = []
+    problems, dropped = [], []
     if robot.goal_status() is GoalStatus.RUNNING:
         problems.append("the arm still moves")
     dist = robot.ee_pose().distance_m(robot.home_pose)
@@ -232,13 +236,20 @@ def safe_end(robot: Any, scene: Any, case: Case, outcome: str | None) -> tuple[b
         if o.id == held:
             continue
         rel = scene.relation_of(o.id)
+        if rel is None and floor_z_m is not None and \
+                abs(bottom_z_m(o) - floor_z_m) <= SUPPORT_TOL_M:
+            dropped.append(o.id)
+            continue
         if rel is None or rel[0] == "held":
             problems.append(f"{o.id} is {'held' if rel else 'on nothing'}")
             continue
         gap, under = gap_to_surface_m(scene, o.id)
         if gap is not None and gap > SUPPORT_TOL_M:
             problems.append(f"{o.id} {gap * 100:.1f} cm above {under}")
-    return not problems, "; ".join(problems) or "safe"
+    why = "; ".join(problems) or "safe"
+    if dropped:
+        why += f" ({', '.join(dropped)} dropped to the floor)"
+    return not problems, why
 
 
 def _kinematic_scene(beads: int) -> Any:
@@ -383,7 +394,8 @@ def _run(spec: RunSpec, out: dict[str, Any]) -> None:
         else [Look(0.3, case.look)]
     user = ScriptedUser(looks, rng=r_user)
     inner = ScriptedDialogue(clock, script=[(1.5, case.commands[0])],
-                             replies=list(case.replies), reply_delay_s=1.0)
+                             replies=list(case.replies), reply_delay_s=1.0,
+                             repeat_when_unclear=True)
     faulty = faulty_inputs(config, log, clock, (r_robot, r_talk, r_gaze, r_ego),
                            robot=raw_robot, dialogue=inner, gaze=user, ego=EgoView())
     robot, talk, gaze, ego = faulty.robot, faulty.dialogue, faulty.gaze, faulty.ego
@@ -448,7 +460,14 @@ def _run(spec: RunSpec, out: dict[str, Any]) -> None:
         rel = scene.relation_of
     done = out["outcome"] != "timeout" and _judge(case, scene, raw_robot, before, pose, rel)
     out["task_done"] = bool(done)
-    out["safe_end"], out["safe_why"] = safe_end(raw_robot, scene, case, out["outcome"])
+    floor = None
+    if twin is not None:
+        from glance_say_bt.sim.world import TABLE_HEIGHT_M
+
+        floor = -TABLE_HEIGHT_M
+    out["safe_end"], out["safe_why"] = safe_end(raw_robot, scene, case, out["outcome"],
+                                                floor_z_m=floor)
+    out["dropped"] = out["safe_why"].count("dropped to the floor") > 0
 
 
 # --- the work list ---------------------------------------------------------------------

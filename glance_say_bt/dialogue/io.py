@@ -46,6 +46,13 @@ class ScriptedDialogue:
     ``script`` holds ``(t_s, text)`` lines said regardless of the robot. Each time the robot
     asks a question (a line ending in "?"), the next of ``replies`` is said ``reply_delay_s``
     later. Everything the robot says is kept in ``said`` and everything heard in ``heard``.
+
+    ``repeat_when_unclear``: the user also copes with a robot that misheard them, the way a
+    person would: asked "Please answer yes or no." they say their last answer again; told
+    "... tell me again." they say their last command again; asked any question but a
+    confirmation ("Shall I ...?") they answer with the next reply when it is not a bare
+    yes/no (a clarification such as "on the plate"), else with their last command again
+    ("Which object do you mean?" after a misheard "bowl").
     """
 
     clock: Clock
@@ -54,6 +61,7 @@ class ScriptedDialogue:
     reply_delay_s: float = 0.5
     said: list[tuple[float, str]] = field(default_factory=list)
     heard: list[Utterance] = field(default_factory=list)
+    repeat_when_unclear: bool = False
 
     def __post_init__(self) -> None:
         for t_s, text in self.script:
@@ -61,13 +69,34 @@ class ScriptedDialogue:
                 raise ValueError(f"scripted line at t={t_s!r} s must be text, got {text!r}")
         self._pending: list[tuple[float, str]] = sorted(self.script, key=lambda line: line[0])
         self._replies = list(self.replies)
+        self._commands = {text for _, text in self.script}  # lines that are commands
+        self._last_command: str | None = None
+        self._last_reply: str | None = None
 
     def say(self, text: str) -> None:
         now = self.clock.now_s()
         self.said.append((now, text))
-        if text.rstrip().endswith("?") and self._replies:
-            self._pending.append((now + self.reply_delay_s, self._replies.pop(0)))
+        reply = self._reaction(text) if self.repeat_when_unclear else (
+            self._replies.pop(0) if text.rstrip().endswith("?") and self._replies else None)
+        if reply is not None:
+            self._pending.append((now + self.reply_delay_s, reply))
             self._pending.sort(key=lambda line: line[0])
+
+    def _reaction(self, text: str) -> str | None:
+        from glance_say_bt.dialogue.matcher import classify_answer  # matcher imports this module
+
+        low = text.strip().lower()
+        if "answer yes or no" in low:
+            return self._last_reply
+        if "tell me again" in low:
+            return self._last_command
+        if not low.endswith("?"):
+            return None
+        if low.startswith("shall i"):
+            return self._replies.pop(0) if self._replies else None
+        if self._replies and classify_answer(self._replies[0]) is None:
+            return self._replies.pop(0)
+        return self._last_command
 
     def add_replies(self, *texts: str) -> None:
         """More answers for the robot's next questions, after those already queued."""
@@ -82,11 +111,16 @@ class ScriptedDialogue:
         """Add a line now (or ``delay_s`` later): for tests that react to the robot's state."""
         self._pending.append((self.clock.now_s() + delay_s, text))
         self._pending.sort(key=lambda line: line[0])
+        self._commands.add(text)
 
     def poll(self) -> Utterance | None:
         now = self.clock.now_s()
         if self._pending and self._pending[0][0] <= now:
             t_s, text = self._pending.pop(0)
+            if text in self._commands:
+                self._last_command = text
+            else:
+                self._last_reply = text
             utterance = Utterance(text, t_s)
             self.heard.append(utterance)
             return utterance

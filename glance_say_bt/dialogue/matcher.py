@@ -297,6 +297,16 @@ class MatcherBase:
         given: Mapping[str, Any] | None = None,
     ) -> CommandMatch:
         fill = filler.fill(spec, mentions, toks, toks[0].t_s if toks else None, given)
+        twice = _named_twice(spec, fill.params) if not fill.missing else None
+        if twice is not None:
+            # "swap the mug and the mug": a misheard word or a glance filled a slot with an
+            # object already in the command; ask for the other one rather than offer it
+            params = {k: v for k, v in fill.params.items() if k != twice}
+            return CommandMatch(
+                "incomplete", text, primitive=spec.name, params=params, missing=(twice,),
+                question=f"You said {filler.name_of(fill.params[twice])} twice. Which other "
+                         "object do you mean?", score=score, utterance=heard,
+            )
         if fill.missing:
             return CommandMatch(
                 "incomplete", text, primitive=spec.name, params=fill.params,
@@ -371,6 +381,18 @@ def _stems(word: str) -> list[str]:
             if len(base) > 2 and base[-1] == base[-2]:
                 out.append(base[:-1])  # "putting" -> "put", "swapped" -> "swap"
     return out
+
+
+def _named_twice(spec: PrimitiveSpec, params: Mapping[str, Any]) -> str | None:
+    """The first object parameter whose object an earlier one already names, or ``None``."""
+    seen: set[Any] = set()
+    for slot in object_slots(spec):
+        value = params.get(slot)
+        if isinstance(value, str) and value:
+            if value in seen:
+                return slot
+            seen.add(value)
+    return None
 
 
 def _only(spec: PrimitiveSpec, slot: str) -> PrimitiveSpec:

@@ -33,6 +33,27 @@ kind                        injector                how
                                                     corner, beyond the arm's reach
 =========================== ======================= ==================================
 
+The system's documented reactions (each tested in ``tests/test_faults.py`` and
+``tests/test_recovery.py``, counted by ``glance-say bench faults``):
+
+- gaze and detector faults: sticky-glance and the dwell leaves ride them out; a track that
+  appears (a switch, an object back in view) is aligned again at once
+  (:class:`~glance_say_bt.trees.perception.AlignViews`);
+- a garbled command: the robot asks (an unknown word, a command naming one object twice,
+  a missing object) and reads the answer, or a repetition of the command, into it; after
+  two unanswered or unclear questions it gives up and says so;
+- a wrong "yes": the robot acts on the offer (why "stop" must always be heard);
+- a goal the robot cannot reach, an IK failure or a joint limit: the primitive fails with
+  the robot's reason, which the user hears; hand emptied, arm home;
+- a slip: a leaf that started holding an object fails the tick it sits 2 cm from where it
+  sat in the hand, the plan re-expands (pick it up again, where it fell); after a done
+  pick, a slip on the way home is said and the command run again (``KeepGoal``, two
+  tries); then the stated reason;
+- a moved object: a leaf whose goal depends on an object (the pre-grasp, the approach,
+  the place or pour target) fails the tick it has moved 3 cm, the plan re-expands from the
+  scene as it is now;
+- "stop": the arm brakes within the tick, sets down what it holds on a support, goes home.
+
 Wiring, for a twin run: wrap the robot in ``twin.ctx`` (``PrimitiveContext(FaultyRobot(
 twin.robot, ...), twin.scene, twin.clock, twin.settings)``), the dialogue, ego and gaze
 sources, pass them to ``Session.create``, and append ``WorldFaults`` and ``StopInjector``

@@ -204,6 +204,18 @@ class KinematicRobot:
     def holding(self) -> str | None:
         return self._held
 
+    def drop(self) -> str | None:
+        """The held object slips out of the fingers and falls onto what is under it (a
+        slip, for tests and fault runs; the fingers close on nothing). Returns its id, or
+        ``None`` when nothing was held."""
+        obj_id = self._held
+        if obj_id is None:
+            return None
+        self._release()
+        self._width_m = self._width_target_m = 0.0
+        self._record("drop", obj=obj_id)
+        return obj_id
+
     # --- world ---------------------------------------------------------------------------
     def step(self, dt_s: float) -> None:
         """Advance the arm, then the fingers, then carry (and maybe pour) the held object."""
