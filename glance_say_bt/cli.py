@@ -361,7 +361,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="ticks to run (default 10,000; 1,000 with --quick)")
     soak_p.add_argument("--world", choices=("twin", "kinematic"), default="kinematic",
                         help="the kinematic world (default: 10,000 ticks of the twin with "
-                        "tracemalloc on took over 9 minutes on 2 cores) or the MuJoCo twin")
+                        "tracemalloc on take about 9 minutes on 2 cores) or the MuJoCo twin")
+    soak_p.add_argument("--no-trace", action="store_true",
+                        help="no tracemalloc: RSS and latency only (the tracer's own tables "
+                        "and heap churn stay out of RSS; ticks ~5x faster)")
 
     from glance_say_bt.bench import language
 
@@ -681,7 +684,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 from glance_say_bt.bench import soak  # imported here: it loads MuJoCo
 
                 soak.run(quick=args.quick, out_dir=args.out, console=console,
-                         ticks=args.ticks, world=args.world)
+                         ticks=args.ticks, world=args.world, trace=not args.no_trace)
                 return 0
             if args.bench in _SIMPLE_BENCHES:
                 # imported here: these load MuJoCo (and open3d, OpenCV)

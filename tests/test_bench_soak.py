@@ -45,3 +45,34 @@ def test_slope_and_rss_helpers() -> None:
 
 def test_too_few_ticks_is_a_clear_error(tmp_path) -> None:
     assert main(["bench", "soak", "--ticks", "100", "--out", str(tmp_path)]) == 2
+
+
+def test_the_robust_slope_ignores_a_few_transient_spikes_that_tip_least_squares() -> None:
+    ticks = list(range(0, 5000, 200))
+    flat = [1.5] * len(ticks)
+    flat[-3] = 5.0  # a window read while a long move's trajectory was alive
+    assert soak.slope_per_1000(ticks, flat) > 0.05  # least squares: "growth"
+    assert abs(soak.slope_per_1000(ticks, flat, robust=True)) < 1e-9
+    leak = [1.5 + 0.1 * t / 1000 for t in ticks]
+    leak[3] = 5.0
+    assert abs(soak.slope_per_1000(ticks, leak, robust=True) - 0.1) < 1e-6
+    assert soak.slope_per_1000([1], [1.0]) is None
+
+
+def test_trim_heap_says_whether_it_could_trim() -> None:
+    import sys
+
+    assert isinstance(soak.trim_heap(), bool)
+    if sys.platform.startswith("linux"):
+        import platform
+
+        if platform.libc_ver()[0] == "glibc":
+            assert soak.trim_heap()
+
+
+def test_without_tracemalloc_the_verdict_rests_on_rss_alone() -> None:
+    result = soak.measure(800, trace=False)
+    assert all(w["traced_mib"] is None and not w["traced"] for w in result["windows"])
+    assert result["tracemalloc"]["started_at_tick"] is None
+    v = result["verdict"]
+    assert v["traced_slope_mib_per_1000"] is None and v["rss_slope_mib_per_1000"] is not None

@@ -52,3 +52,10 @@ def test_without_a_registry_nothing_is_filtered() -> None:
     pick = CommandMatch("command", "pick it up", "pick", {"x": None})
     _, offered = _candidates(pick, ("plate", "cup"), registry=None)
     assert offered == ("plate", "cup")
+
+
+def test_the_objects_the_other_parameters_name_are_never_offered_for_the_first() -> None:
+    swap = CommandMatch("command", "swap the box and the bottle", "swap",
+                        {"a": "box", "b": "bottle"})
+    _, offered = _candidates(swap, ("box", "bottle", "cup"))
+    assert offered == ("box", "cup")  # the second offer is not "swap the bottle and the bottle"

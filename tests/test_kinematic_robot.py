@@ -399,3 +399,15 @@ def test_releasing_a_carried_stack_keeps_the_stack():
     assert_on(scene, "box", "cup")
     assert scene.object("box").pose.pos_m == pytest.approx((0.5, 0.2, 0.095 + 0.03))
     scene.check()
+
+
+def test_the_command_log_stays_level_and_keeps_the_newest() -> None:
+    from glance_say_bt.robot.backend import COMMAND_LOG_MAX
+    from glance_say_bt.testing import MockScene
+
+    robot = KinematicRobot(MockScene.standard())
+    for k in range(COMMAND_LOG_MAX + 50):
+        robot.move_velocity((0.001 * (k % 3), 0.0, 0.0), (0.0, 0.0, 0.0))
+        assert len(robot.commands) <= COMMAND_LOG_MAX
+    assert len(robot.commands) == COMMAND_LOG_MAX
+    assert robot.commands[-1][2]["lin_mps"][0] == 0.001 * ((COMMAND_LOG_MAX + 49) % 3)

@@ -118,29 +118,32 @@ def test_a_nudge_below_the_threshold_does_not_interrupt_the_approach() -> None:
 
 
 # --- slips --------------------------------------------------------------------------------
-def test_a_slip_during_the_carry_is_noticed_at_once_and_the_object_picked_up_again() -> None:
+def _slip_once_during(command: str, running: str):
+    """Play ``command`` on the cup; the first tick ``running`` runs, the held cup slips.
+    Returns the scene, session, robot and the robot's lines, after the interaction."""
     scene = MockScene.standard()
-    session, robot, _inner, _talk = _session(scene, "cup", "put the cup on the plate")
+    session, robot, inner, _talk = _session(scene, "cup", command)
     dropped: list[str | None] = []
-    hook = _once_running("PlaceAt(plate)", lambda s: dropped.append(robot.drop()))
-    session.on_tick.append(hook)
+    session.on_tick.append(_once_running(running, lambda s: dropped.append(robot.drop())))
     assert session.run_until(session.interaction_over, 4000)
     session.close()
     assert dropped == ["cup"]
+    return scene, session, robot, [t for _, t in inner.said]
+
+
+def test_a_slip_during_the_carry_is_noticed_at_once_and_the_object_picked_up_again() -> None:
+    scene, session, robot, _said = _slip_once_during("put the cup on the plate",
+                                                     "PlaceAt(plate)")
     assert session.outcome == "done", session.outcome
     assert scene.relation_of("cup") == ("on", "plate") and robot.holding() is None
+    # the carry was braked within a tick of the slip, not carried on to the plate
+    t_drop = next(t for t, name, _ in robot.commands if name == "drop")
+    assert any(name == "stop" and t_drop <= t <= t_drop + 0.051
+               for t, name, _ in robot.commands), robot.commands
 
 
 def test_a_slip_on_the_way_home_after_a_pick_is_said_and_the_object_picked_up_again() -> None:
-    scene = MockScene.standard()
-    session, robot, inner, _talk = _session(scene, "cup", "pick up the cup")
-    dropped: list[str | None] = []
-    hook = _once_running("HomeAfterTask", lambda s: dropped.append(robot.drop()))
-    session.on_tick.append(hook)
-    assert session.run_until(session.interaction_over, 4000)
-    session.close()
-    said = [t for _, t in inner.said]
-    assert dropped == ["cup"]
+    _scene, session, robot, said = _slip_once_during("pick up the cup", "HomeAfterTask")
     assert any("cup slipped out of the gripper" in t and "try again" in t for t in said), said
     assert session.outcome == "done" and robot.holding() == "cup", session.outcome
     assert robot.ee_pose().distance_m(robot.home_pose) < 0.01
@@ -383,3 +386,41 @@ def test_tracks_that_appear_mid_task_are_aligned_again_and_the_task_goes_on() ->
     assert switches >= 2, log.counts()
     assert aligner.calls >= switches, (aligner.calls, switches)  # each new track: again
     assert session.outcome == "done" and robot.holding() == "cup", session.outcome
+
+
+def test_the_bench_users_answer_which_by_naming_and_anything_else_by_repeating() -> None:
+    from glance_say_bt.sim.scripted_user import AnsweringDialogue
+
+    clock = FakeClock()
+    d = AnsweringDialogue(clock, reply_delay_s=0.0)
+    d.meaning = "the box"
+    d.add_replies("yes")
+    d.user_says("pick up the box")
+    assert d.poll().text == "pick up the box"
+    d.say("Which box do you mean, the box on my left or the box on my right?")
+    assert d.poll().text == "the box"
+    d.say("What should I do with the box?")  # the verb was misheard
+    assert d.poll().text == "pick up the box"
+    d.say("Shall I pick up the box?")
+    assert d.poll().text == "yes"
+
+
+def test_a_goal_a_second_run_cannot_restore_fails_at_once_with_the_reason() -> None:
+    from glance_say_bt.bench.faults import _kinematic_scene
+    from glance_say_bt.spatial import quat_from_axis_angle
+
+    scene = _kinematic_scene(3)  # the cup holds three beads
+    session, _robot, inner, _talk = _session(scene, "cup", "pour the cup into the bowl")
+
+    def tip_the_cup_over(s: Session) -> None:
+        cup = scene.object("cup").pose
+        lying = Pose(cup.pos_m, quat_from_axis_angle((1.0, 0.0, 0.0), np.pi / 2))
+        scene.set_pose("cup", lying)
+
+    session.on_tick.append(_once_running("HomeAfterTask", tip_the_cup_over))
+    assert session.run_until(session.interaction_over, 6000)
+    session.close()
+    said = [t for _, t in inner.said]
+    assert session.outcome == "failed: upright(cup) no longer holds", (session.outcome, said)
+    assert not any("try again" in t for t in said), said
+    assert any(t == "Sorry, I could not do that: upright(cup) no longer holds." for t in said)

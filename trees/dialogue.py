@@ -183,8 +183,9 @@ class ChooseCandidates(BlackboardLeaf):
     """Objects to offer, best first: the command's object, then the other intents by
     confidence, then the remaining objects by confidence. Objects that gaze brought in but
     the command cannot apply to (a plate for "pick it up": its primitive needs
-    ``graspable(x)``) are skipped; an object named in the command is kept, so the plan can
-    say why it cannot be done."""
+    ``graspable(x)``) are skipped, and so are the objects the command's other parameters
+    name (the second offer for "swap the box and the bottle" is never the bottle); an
+    object named in the command is kept, so the plan can say why it cannot be done."""
 
     READS = (keys.COMMAND, keys.RANKED, keys.CONFIDENCE)
     WRITES = (keys.CANDIDATES, keys.OUTCOME)
@@ -222,11 +223,14 @@ class ChooseCandidates(BlackboardLeaf):
         if isinstance(first_param, str) and self.ctx.scene.has(first_param):
             order.append(first_param)
         named = list(order)
+        others = {v for v in list(match.params.values())[1:] if isinstance(v, str)} \
+            if match else set()
         order += [k for k in read(self.bb, keys.RANKED, ()) if k not in order]
         order += [k for k in sorted(conf, key=lambda k: -conf[k]) if conf[k] > 0 and k not in order]
         order = [
             k for k in order
-            if self.ctx.scene.has(k) and (k in named or self._affords(match, k))
+            if self.ctx.scene.has(k)
+            and (k in named or (k not in others and self._affords(match, k)))
         ]
         self.bb.set(keys.CANDIDATES, tuple(order))
         if not order:
@@ -402,10 +406,11 @@ class ExecuteCommand(py_trees.composites.Sequence):
                 return node.feedback_message
         return "the plan failed"
 
-    def goal_lost(self) -> str | None:
-        """After a done command: why its goal no longer holds in the scene (the picked
-        object slipped out of the hand on the way home), in words; ``None`` while it holds
-        or when there is no plan to judge it by."""
+    def goal_lost(self) -> tuple[str, bool] | None:
+        """After a done command: why its goal no longer holds in the scene, in words, and
+        whether running the command again can restore it (a goal about where an object is
+        or that the hand holds it: the picked object slipped out on the way home);
+        ``None`` while it holds or when there is no plan to judge it by."""
         node = self.children[0] if self.children else None
         if not isinstance(node, PlanNode):
             return None
@@ -414,12 +419,13 @@ class ExecuteCommand(py_trees.composites.Sequence):
                 if cond.holds(self.ctx.scene):
                     continue
             except KeyError as exc:
-                return f"{cond} cannot be judged: {exc.args[0]}"
+                return f"{cond} cannot be judged: {exc.args[0]}", False
+            preds = {lit.atom.predicate for lit in cond.literals() if not lit.negated}
             held = [lit.atom.arg_ids[0] for lit in cond.literals()
                     if lit.atom.predicate == "holding" and not lit.negated]
             if held:
-                return f"{held[0]} slipped out of the gripper"
-            return f"{cond} no longer holds"
+                return f"{held[0]} slipped out of the gripper", True
+            return f"{cond} no longer holds", bool(preds) and preds <= {"on", "in"}
         return None
 
 
@@ -428,7 +434,8 @@ class KeepGoal(py_trees.decorators.Decorator):
     home move), then checks the command's goal still holds. When it was lost on the way
     (the picked object slipped out of the hand), the robot says so and runs the command
     again from the scene as it is now — a fresh plan, so it picks the object up from where
-    it fell — at most ``max_retries`` times; then FAILURE with the reason (outcome
+    it fell — at most ``max_retries`` times; then, or at once for a loss a second run
+    cannot undo (a poured cup no longer upright), FAILURE with the reason (outcome
     ``failed: ...``, and the user is told). The plan's own re-planning covers losses while
     it runs; this covers the carry home, which is outside the plan."""
 
@@ -448,12 +455,14 @@ class KeepGoal(py_trees.decorators.Decorator):
         if status != Status.SUCCESS:
             self.feedback_message = self.decorated.feedback_message
             return status
-        lost = self.execute.goal_lost()
-        if lost is None:
+        judged = self.execute.goal_lost()
+        if judged is None:
             self.feedback_message = "goal holds"
             return Status.SUCCESS
-        if self.retries >= self.max_retries:
-            self.feedback_message = f"{lost}, again after {self.retries} tries"
+        lost, retryable = judged
+        if not retryable or self.retries >= self.max_retries:
+            self.feedback_message = f"{lost}, again after {self.retries} tries" \
+                if self.retries else lost
             self.bb.set(keys.OUTCOME, f"failed: {self.feedback_message}")
             self.dialogue.say(f"Sorry, I could not do that: {self.feedback_message}.")
             return Status.FAILURE

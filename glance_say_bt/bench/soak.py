@@ -7,8 +7,8 @@ is ticked continuously (default 10,000 ticks = 500 s simulated at 20 Hz) while a
 user (:class:`~glance_say_bt.sim.scripted_user.FollowingGaze` +
 :class:`~glance_say_bt.sim.scripted_user.AnsweringDialogue`) issues an endless cycle of
 valid commands, answers "yes" and names the object when asked "which one?". The default
-world is the kinematic one: 10,000 twin ticks with tracemalloc on took over 9 minutes on
-2 cores (``world="twin"`` runs it anyway). Faults: the
+world is the kinematic one: 10,000 twin ticks with tracemalloc on take about 9 minutes on
+2 cores (``world="twin"`` runs them anyway). Faults: the
 ``all`` preset without ``unreachable_target`` (it moves a target out of reach for good, which
 would leave the cycle nothing to do), plus a random "stop" about every
 :data:`STOP_EVERY_TICKS` ticks. ``world="kinematic"``: ``MockScene.ten_objects()`` (slip and
@@ -22,11 +22,23 @@ whole ``Session.tick``: world step, tree, hooks). tracemalloc starts after the f
 tick against the second's is the tracemalloc overhead estimate printed. The top growth lines
 compare a snapshot at the start of the second half with one at the end.
 
-Verdict (:data:`VERDICT_RULE`): least-squares slopes over the second half of the windows.
+What a window's memory figures are, so that a leak shows and a transient does not: each
+window ends with a full garbage collection (the cyclic garbage of discarded plan subtrees
+otherwise piles up between Python's rare full collections and reads as a sawtooth) and
+``malloc_trim(0)`` (glibc; elsewhere skipped), which hands the allocator's free pages back,
+so a transient peak (a densely sampled trajectory planned for a long move, a few MiB for a
+moment) does not leave its high-water mark in RSS for good; then RSS and tracemalloc's
+current size are read, RSS less tracemalloc's own memory (``tracer_mib``: its tables of
+traces live in the process too and grow with what it has seen). The figures as sampled
+before that (``rss_raw_mib``, ``traced_raw_mib``) are kept too, with their slopes.
+Verdict (:data:`VERDICT_RULE`): the Theil–Sen slope (the median of the pairwise slopes,
+which a few windows read while a long move's trajectory is alive cannot tip) over the
+second half of the windows; the least-squares slopes are reported beside it.
 """
 
 from __future__ import annotations
 
+import functools
 import gc
 import os
 import time
@@ -46,9 +58,11 @@ STOP_EVERY_TICKS = 1500
 RSS_SLOPE_MAX_MIB = 0.5  # per 1000 ticks: 10 MiB an hour at 20 Hz
 TRACED_SLOPE_MAX_MIB = 0.05  # per 1000 ticks: ~3.6 MiB an hour at 20 Hz
 VERDICT_RULE = (
-    f"no growth beyond noise when, over the second half of the windows, the least-squares "
-    f"slope of RSS is below {RSS_SLOPE_MAX_MIB:g} MiB per 1000 ticks and that of "
-    f"tracemalloc's current size below {TRACED_SLOPE_MAX_MIB:g} MiB per 1000 ticks"
+    f"no growth beyond noise when, over the second half of the windows (each read after a "
+    f"full garbage collection and malloc_trim), the Theil-Sen slope of RSS (less "
+    f"tracemalloc's own memory) is below "
+    f"{RSS_SLOPE_MAX_MIB:g} MiB per 1000 ticks and that of tracemalloc's current size below "
+    f"{TRACED_SLOPE_MAX_MIB:g} MiB per 1000 ticks"
 )
 PAUSE_S = 1.0  # between an outcome and the next command
 MIB = 1024.0 * 1024.0
@@ -89,11 +103,40 @@ def rss_mib() -> tuple[float, str]:
     raise RuntimeError("cannot read RSS: no psutil and no /proc/self/status")
 
 
-def slope_per_1000(ticks: list[int], values: list[float]) -> float | None:
-    """Least-squares slope of ``values`` over ``ticks``, per 1000 ticks (None: < 2 points)."""
+@functools.cache
+def _malloc_trim() -> Any:
+    """glibc's ``malloc_trim``, or ``None`` (musl, macOS, Windows)."""
+    import ctypes
+
+    try:
+        return ctypes.CDLL("libc.so.6").malloc_trim
+    except (OSError, AttributeError):
+        return None
+
+
+def trim_heap() -> bool:
+    """Hand the allocator's free pages back to the system (glibc ``malloc_trim(0)``), so
+    RSS reads what is live rather than a past peak's high-water mark; ``False`` where
+    there is no glibc (RSS is then read as it is)."""
+    trim = _malloc_trim()
+    if trim is None:
+        return False
+    trim(0)
+    return True
+
+
+def slope_per_1000(ticks: list[int], values: list[float], *, robust: bool = False
+                   ) -> float | None:
+    """Slope of ``values`` over ``ticks`` per 1000 ticks: least squares, or with ``robust``
+    Theil–Sen (scipy); ``None`` with fewer than 2 points."""
     if len(ticks) < 2:
         return None
-    return float(np.polyfit(np.asarray(ticks, float), np.asarray(values, float), 1)[0] * 1000)
+    x, y = np.asarray(ticks, float), np.asarray(values, float)
+    if robust:
+        from scipy.stats import theilslopes
+
+        return float(theilslopes(y, x).slope * 1000)
+    return float(np.polyfit(x, y, 1)[0] * 1000)
 
 
 def _build(world: str, seed: int) -> tuple[Any, Any, Any, Any, tuple[tuple[str, str], ...]]:
@@ -145,8 +188,11 @@ def _build(world: str, seed: int) -> tuple[Any, Any, Any, Any, tuple[tuple[str, 
 
 
 def measure(ticks: int = DEFAULT_TICKS, *, world: str = "kinematic", seed: int = 0,
-            sample_every: int = SAMPLE_EVERY, top: int = 10) -> dict[str, Any]:
-    """Run the soak and return its samples and verdict (plain data)."""
+            sample_every: int = SAMPLE_EVERY, top: int = 10,
+            trace: bool = True) -> dict[str, Any]:
+    """Run the soak and return its samples and verdict (plain data). ``trace=False``: no
+    tracemalloc (RSS and latency only; the verdict then rests on RSS alone), which leaves
+    RSS free of the tracer's own tables and heap churn and the ticks ~5x faster."""
     if ticks < 2 * sample_every:
         raise ValueError(f"--ticks must be at least {2 * sample_every} (two windows), got "
                          f"{ticks}")
@@ -163,6 +209,7 @@ def measure(ticks: int = DEFAULT_TICKS, *, world: str = "kinematic", seed: int =
     rss_source = rss_mib()[1]
     traced_before = tracemalloc.is_tracing()
     snap0 = None
+    trimmed = False
     try:
         for k in range(1, ticks + 1):
             t0 = time.perf_counter()
@@ -186,17 +233,25 @@ def measure(ticks: int = DEFAULT_TICKS, *, world: str = "kinematic", seed: int =
             if k % sample_every == 0:
                 ms = np.asarray(lat) * 1e3
                 lat = []
-                traced = tracemalloc.get_traced_memory()[0] / MIB if tracemalloc.is_tracing() \
-                    else None
+                tracing = tracemalloc.is_tracing()
+                raw_traced = tracemalloc.get_traced_memory()[0] / MIB if tracing else None
+                raw = rss_mib()[0]
+                gc.collect()
+                trimmed = trim_heap()
+                tracer = tracemalloc.get_tracemalloc_memory() / MIB if tracing else 0.0
                 windows.append({
-                    "tick": k, "rss_mib": rss_mib()[0], "traced_mib": traced,
+                    "tick": k, "rss_mib": rss_mib()[0] - tracer, "rss_raw_mib": raw,
+                    "tracer_mib": tracer,
+                    "traced_mib": tracemalloc.get_traced_memory()[0] / MIB if tracing
+                    else None,
+                    "traced_raw_mib": raw_traced,
                     "p50_ms": float(np.percentile(ms, 50)),
                     "p95_ms": float(np.percentile(ms, 95)),
                     "p99_ms": float(np.percentile(ms, 99)), "max_ms": float(ms.max()),
-                    "mean_ms": float(ms.mean()), "traced": traced is not None,
+                    "mean_ms": float(ms.mean()), "traced": tracing,
                     "interactions": len(outcomes),
                 })
-                if k == sample_every and not traced_before:
+                if k == sample_every and not traced_before and trace:
                     tracemalloc.start(1)
                     gc.collect()
                     snap0 = tracemalloc.take_snapshot()
@@ -228,10 +283,20 @@ def measure(ticks: int = DEFAULT_TICKS, *, world: str = "kinematic", seed: int =
             tracemalloc.stop()
         session.close()
     second = [w for w in windows if w["tick"] > half_tick]
-    rss_slope = slope_per_1000([w["tick"] for w in second], [w["rss_mib"] for w in second])
     traced_w = [w for w in second if w["traced_mib"] is not None]
-    traced_slope = slope_per_1000([w["tick"] for w in traced_w],
-                                  [w["traced_mib"] for w in traced_w])
+
+    def slope(rows: list[dict[str, Any]], key: str, robust: bool = False) -> float | None:
+        return slope_per_1000([w["tick"] for w in rows], [w[key] for w in rows],
+                              robust=robust)
+
+    rss_slope = slope(second, "rss_mib", robust=True)
+    traced_slope = slope(traced_w, "traced_mib", robust=True)
+    other_slopes = {
+        "rss_lsq_slope_mib_per_1000": slope(second, "rss_mib"),
+        "traced_lsq_slope_mib_per_1000": slope(traced_w, "traced_mib"),
+        "rss_raw_lsq_slope_mib_per_1000": slope(second, "rss_raw_mib"),
+        "traced_raw_lsq_slope_mib_per_1000": slope(traced_w, "traced_raw_mib"),
+    }
     no_growth = rss_slope is not None and rss_slope < RSS_SLOPE_MAX_MIB and \
         (traced_slope is None or traced_slope < TRACED_SLOPE_MAX_MIB)
     overhead = None
@@ -241,16 +306,19 @@ def measure(ticks: int = DEFAULT_TICKS, *, world: str = "kinematic", seed: int =
         "benchmark": "soak", "world": world, "seed": seed, "ticks": ticks,
         "rate_hz": session.rate_hz, "simulated_s": session.clock.now_s(),
         "sample_every": sample_every, "rss_source": rss_source,
+        "rss_trimmed": trimmed,
         "windows": windows, "interactions": len(outcomes),
         "outcomes": dict(sorted({o: outcomes.count(o) for o in set(outcomes)
                                  if o is not None}.items())) if outcomes else {},
         "errors": [f"t={t:.2f}s {what}" for t, what in session.errors],
         "faults_injected": log.counts(),
         "top_growth_second_half": growth, "top_growth_since_warmup": overall,
-        "tracemalloc": {"started_at_tick": sample_every if not traced_before else 0,
+        "tracemalloc": {"started_at_tick": (sample_every if not traced_before else 0)
+                        if trace or traced_before else None,
                         "overhead_mean_tick": overhead, "own_memory_mib": tracer_mib},
         "verdict": {"rule": VERDICT_RULE, "rss_slope_mib_per_1000": rss_slope,
-                    "traced_slope_mib_per_1000": traced_slope, "no_growth": bool(no_growth),
+                    "traced_slope_mib_per_1000": traced_slope, **other_slopes,
+                    "no_growth": bool(no_growth),
                     "text": "no growth beyond noise" if no_growth else "growth"},
         "wall_s": time.perf_counter() - t_wall, "machine": machine_info(),
     }
@@ -266,17 +334,17 @@ def _short(path: str) -> str:
 
 def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
         ticks: int | None = None, world: str = "kinematic", seed: int = 0,
-        sample_every: int = SAMPLE_EVERY) -> dict[str, Any]:
+        sample_every: int = SAMPLE_EVERY, trace: bool = True) -> dict[str, Any]:
     """Run the soak, print its window table and verdict, write soak.json + soak.png."""
     console = console or Console()
     ticks = ticks if ticks is not None else (QUICK_TICKS if quick else DEFAULT_TICKS)
     where = "the MuJoCo twin (tabletop)" if world == "twin" else (
         "the kinematic world (ten objects; the default: 10,000 twin ticks with tracemalloc "
-        "on took over 9 minutes on 2 cores, past the 5-minute bench budget)")
+        "on take about 9 minutes on 2 cores, past the 5-minute bench budget)")
     console.print(f"bench soak: {ticks} ticks in one Session on {where}, faults: 'all' preset "
                   f"without unreachable_target, a random stop every ~{STOP_EVERY_TICKS} "
                   "ticks; keyword matcher")
-    result = measure(ticks, world=world, seed=seed, sample_every=sample_every)
+    result = measure(ticks, world=world, seed=seed, sample_every=sample_every, trace=trace)
     table = ResultTable(
         title=f"Soak: {ticks} ticks on {world} ({result['simulated_s']:.0f} s simulated, "
               f"{result['interactions']} interactions)",
@@ -303,13 +371,26 @@ def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
                   f"{'n/a' if rs is None else f'{rs:+.3f}'} MiB/1000 ticks, traced slope "
                   f"{'n/a' if ts is None else f'{ts:+.3f}'} MiB/1000 ticks over the second "
                   f"half; rule: {v['rule']}")
+
+    def fmt(key: str) -> str:
+        value = v[key]
+        return "n/a" if value is None else f"{value:+.3f}"
+
+    console.print("least-squares slopes: RSS " + fmt("rss_lsq_slope_mib_per_1000")
+                  + ", traced " + fmt("traced_lsq_slope_mib_per_1000") + "; as sampled "
+                  "(before the collection and trim): RSS " + fmt("rss_raw_lsq_slope_mib_per_1000")
+                  + ", traced " + fmt("traced_raw_lsq_slope_mib_per_1000") + " MiB/1000 ticks"
+                  + ("" if result["rss_trimmed"] else " (no malloc_trim here: RSS as is)"))
     oh = tm["overhead_mean_tick"]
     own = tm["own_memory_mib"]
-    console.print(f"tracemalloc on from tick {tm['started_at_tick']}: mean tick "
-                  f"{'n/a' if oh is None else f'{oh:+.0%}'} vs the untraced warm-up window "
-                  f"(different ticks: a rough estimate), its own memory "
-                  f"{'n/a' if own is None else f'{own:.1f}'} MiB (in RSS); RSS from "
-                  f"{result['rss_source']}")
+    if tm["started_at_tick"] is None:
+        console.print(f"tracemalloc off (--no-trace): RSS from {result['rss_source']}")
+    else:
+        console.print(f"tracemalloc on from tick {tm['started_at_tick']}: mean tick "
+                      f"{'n/a' if oh is None else f'{oh:+.0%}'} vs the untraced warm-up window "
+                      f"(different ticks: a rough estimate), its own memory "
+                      f"{'n/a' if own is None else f'{own:.1f}'} MiB (in RSS); RSS from "
+                      f"{result['rss_source']}")
     if result["top_growth_second_half"]:
         console.print("top tracemalloc growth over the second half: " + "; ".join(
             f"{g['where']} {g['size_diff_kib']:+.1f} KiB" for g in
@@ -335,17 +416,21 @@ def plot(result: dict[str, Any], path: Path) -> Path:
     w = result["windows"]
     t = [x["tick"] for x in w]
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4))
+    ax1.plot(t, [x["rss_raw_mib"] for x in w], ":", color="0.6", label="RSS as sampled")
     ax1.plot(t, [x["rss_mib"] for x in w], "o-", ms=3, label="RSS")
     ax1.set_xlabel("tick")
     ax1.set_ylabel("RSS [MiB]")
     ax1b = ax1.twinx()
     tt = [x["tick"] for x in w if x["traced_mib"] is not None]
+    ax1b.plot(tt, [x["traced_raw_mib"] for x in w if x["traced_mib"] is not None], ":",
+              color="C1", alpha=0.5, label="traced as sampled")
     ax1b.plot(tt, [x["traced_mib"] for x in w if x["traced_mib"] is not None], "s-", ms=3,
-              color="C1", label="tracemalloc current")
+              color="C1", label="traced")
     ax1b.set_ylabel("tracemalloc current [MiB]")
     ax1.set_title(f"memory — {result['verdict']['text']}", fontsize=9)
-    lines = ax1.get_legend_handles_labels()[0] + ax1b.get_legend_handles_labels()[0]
-    ax1.legend(lines, ["RSS", "tracemalloc current"], fontsize=8, loc="lower right")
+    handles = ax1.get_legend_handles_labels()[0] + ax1b.get_legend_handles_labels()[0]
+    ax1.legend(handles, ["RSS as sampled", "RSS (collected, trimmed)", "traced as sampled",
+                         "traced (collected)"], fontsize=7, loc="lower right")
     for key in ("p50_ms", "p95_ms", "p99_ms", "max_ms"):
         ax2.plot(t, [x[key] for x in w], label=key.split("_")[0])
     ax2.set_yscale("log")

@@ -18,9 +18,9 @@ import numpy as np
 
 from glance_say_bt.spatial import Pose
 
-#: robots keep their last ``COMMAND_LOG_MAX`` to ``2 * COMMAND_LOG_MAX`` commands in
-#: ``commands`` (what tests and logs read), trimmed so an hours-long session stays bounded
-COMMAND_LOG_MAX = 256
+#: robots keep their last ``COMMAND_LOG_MAX`` commands in ``commands`` (what tests and logs
+#: read), the oldest dropped one by one, so an hours-long session's log stays level
+COMMAND_LOG_MAX = 512
 
 
 class GoalStatus(enum.Enum):

@@ -237,8 +237,8 @@ class KinematicRobot:
     # --- internals: arm ------------------------------------------------------------------
     def _record(self, name: str, **args: Any) -> None:
         self.commands.append((self.t_s, name, args))
-        if len(self.commands) > 2 * COMMAND_LOG_MAX:  # a session runs for hours
-            del self.commands[:-COMMAND_LOG_MAX]
+        if len(self.commands) > COMMAND_LOG_MAX:  # a session runs for hours
+            del self.commands[0]  # one at a time: the log's memory stays level
 
     def _clear_goal(self) -> None:
         self._goal, self._lin_mps = None, None

@@ -57,6 +57,10 @@ _LIMIT_REACHED_RAD = 0.03
 #: shoulder than _FOLDED_M (folded over the base: joints 1, 3, 5 and 7 run to their stops)
 #: or within _STRETCH_MARGIN_M of the arm's full reach
 _FOLDED_M = 0.28
+#: IK solutions ``pose_clearance_m`` remembers (goal and start, to 10 µm / 10 µrad; the
+#: oldest go first): a plan's grasp and blocker checks ask about the same few poses from the
+#: same start many times, and every interaction starts its plans from home
+_CLEARANCE_IK_MEMO = 512
 _STRETCH_MARGIN_M = 0.03
 
 
@@ -177,6 +181,7 @@ class MujocoRobot:
         self._object_of_body = self._map_objects(object_bodies or {})
         self._scratch: mujoco.MjData | None = None  # pose_clearance_m's copy of the state
         self._solved: list[tuple[np.ndarray, np.ndarray]] = []  # its IK solutions: goal, q
+        self._clearance_ik: dict[bytes, list[np.ndarray | None]] = {}
         # the arm's base in the world (the IK works in the base frame)
         mujoco.mj_kinematics(model, data)
         base = np.eye(4)
@@ -421,7 +426,15 @@ class MujocoRobot:
         candidates = [goal_T]
         if self.symmetric_grasp and self.holding() is None:
             candidates.append(goal_T @ _FLIP_Z)
-        solved = [r.q if r.converged else None for r in (self._solve(T, q0) for T in candidates)]
+        key = np.concatenate([np.round(goal_T[:3].ravel(), 5), np.round(q0, 5),
+                              [len(candidates)]]).tobytes()
+        solved = self._clearance_ik.get(key)
+        if solved is None:
+            solved = [r.q if r.converged else None
+                      for r in (self._solve(T, q0) for T in candidates)]
+            self._clearance_ik[key] = solved
+            if len(self._clearance_ik) > _CLEARANCE_IK_MEMO:
+                del self._clearance_ik[next(iter(self._clearance_ik))]
         best = self._pick_solution(solved, q0)
         if best is None:
             return None
@@ -493,8 +506,8 @@ class MujocoRobot:
     # --- internals: planning -------------------------------------------------------------------
     def _record(self, name: str, **args: Any) -> None:
         self.commands.append((self.t_s, name, args))
-        if len(self.commands) > 2 * COMMAND_LOG_MAX:  # a session runs for hours
-            del self.commands[:-COMMAND_LOG_MAX]
+        if len(self.commands) > COMMAND_LOG_MAX:  # a session runs for hours
+            del self.commands[0]  # one at a time: the log's memory stays level
 
     def _moving(self) -> bool:
         return bool(np.any(np.abs(self._ref_qd) > 1e-6))

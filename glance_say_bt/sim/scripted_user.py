@@ -37,15 +37,19 @@ class FollowingGaze:
 
 class AnsweringDialogue:
     """A :class:`~glance_say_bt.dialogue.io.ScriptedDialogue` whose user says the queued
-    replies to "Shall I …?" and answers any other question ("which one?") by naming the
-    object meant (:attr:`meaning`, e.g. "the box"), as a person would."""
+    replies to "Shall I …?", answers a "which ...?" question by naming the object meant
+    (:attr:`meaning`, e.g. "the box"), and any other question, or "tell me again", by
+    saying their command again (``repeat_when_unclear``: a misheard verb), as a person
+    would."""
 
     def __init__(self, clock: Clock, reply_delay_s: float) -> None:
-        self.inner = ScriptedDialogue(clock, reply_delay_s=reply_delay_s)
+        self.inner = ScriptedDialogue(clock, reply_delay_s=reply_delay_s,
+                                      repeat_when_unclear=True)
         self.meaning: str | None = None
 
     def say(self, text: str) -> None:
-        if text.rstrip().endswith("?") and not text.lower().startswith("shall i") \
+        low = text.rstrip().lower()
+        if low.endswith("?") and not low.startswith("shall i") and "which" in low \
                 and self.meaning is not None:
             self.inner.answer_next(self.meaning)
         self.inner.say(text)
