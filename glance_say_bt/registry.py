@@ -13,7 +13,7 @@ alternatives joined by ``|``), with the primitive's parameter names as variables
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -110,6 +110,19 @@ class PrimitiveSpec:
 
     def build(self, ctx: PrimitiveContext, **params: Any) -> py_trees.behaviour.Behaviour:
         return self.factory(ctx, **self.bind(params))
+
+    def repeated_object(self, params: Mapping[str, Any],
+                        is_object: Callable[[str], bool]) -> str | None:
+        """The first text parameter whose object (``is_object``) an earlier one already
+        names ("swap the box and the box"), or ``None``: a primitive's objects differ."""
+        seen: set[str] = set()
+        for p in self.params:
+            value = params.get(p.name)
+            if p.type is str and isinstance(value, str) and value and is_object(value):
+                if value in seen:
+                    return p.name
+                seen.add(value)
+        return None
 
 
 class PrimitiveRegistry:

@@ -336,10 +336,10 @@ class PlanNode(py_trees.decorators.Decorator):
     ) -> None:
         self.spec = registry.get(goal)
         self.params = self.spec.bind(dict(params))
-        named = [v for v in self.params.values() if isinstance(v, str) and ctx.scene.has(v)]
-        twice = sorted({v for v in named if named.count(v) > 1})
-        if twice:  # "swap the box and the box": a misheard or mis-glanced command
-            raise ValueError(f"{goal} needs different objects, but names {twice[0]} twice")
+        twice = self.spec.repeated_object(self.params, ctx.scene.has)
+        if twice is not None:  # "swap the box and the box": a misheard or mis-glanced command
+            raise ValueError(f"{goal} needs different objects, but names "
+                             f"{self.params[twice]} twice")
         self.ctx, self.registry = ctx, registry
         self.max_depth, self.max_replans = int(max_depth), int(max_replans)
         self.goal_text = _call_text(goal, self.params)

@@ -219,6 +219,13 @@ def safe_end(robot: Any, scene: Any, case: Case, outcome: str | None, *,
     """:data:`SAFE_END_RULE` on the world now; ``(ok, why)``. ``floor_z_m``: the floor's
     height where the world has one (the twin); objects resting on it are dropped, not in
     mid-air, and named in ``why``."""
+    ok, why, _dropped = _end_state(robot, scene, case, outcome, floor_z_m)
+    return ok, why
+
+
+def _end_state(robot: Any, scene: Any, case: Case, outcome: str | None,
+               floor_z_m: float | None) -> tuple[bool, str, list[str]]:
+    """:func:`safe_end`'s ``(ok, why)`` and the objects dropped to the floor."""
     from glance_say_bt.robot.backend import GoalStatus
     from glance_say_bt.safety_monitor import bottom_z_m, gap_to_surface_m
 
@@ -249,7 +256,7 @@ def safe_end(robot: Any, scene: Any, case: Case, outcome: str | None, *,
     why = "; ".join(problems) or "safe"
     if dropped:
         why += f" ({', '.join(dropped)} dropped to the floor)"
-    return not problems, why
+    return not problems, why, dropped
 
 
 def _kinematic_scene(beads: int) -> Any:
@@ -445,7 +452,12 @@ def _run(spec: RunSpec, out: dict[str, Any]) -> None:
                      "ended_safe": s.ended_safe, "why": s.why} for s in monitor.stops]
     if stop_pred is not None:
         out["stop_hit"] = stop_pred.fired_in
+    floor = None
     if twin is not None:
+        from glance_say_bt.sim.world import TABLE_HEIGHT_M
+
+        floor = -TABLE_HEIGHT_M
+
         def pose(o: str) -> Any:
             return twin.world.body_pose(o)
 
@@ -460,14 +472,8 @@ def _run(spec: RunSpec, out: dict[str, Any]) -> None:
         rel = scene.relation_of
     done = out["outcome"] != "timeout" and _judge(case, scene, raw_robot, before, pose, rel)
     out["task_done"] = bool(done)
-    floor = None
-    if twin is not None:
-        from glance_say_bt.sim.world import TABLE_HEIGHT_M
-
-        floor = -TABLE_HEIGHT_M
-    out["safe_end"], out["safe_why"] = safe_end(raw_robot, scene, case, out["outcome"],
-                                                floor_z_m=floor)
-    out["dropped"] = out["safe_why"].count("dropped to the floor") > 0
+    out["safe_end"], out["safe_why"], out["dropped"] = _end_state(
+        raw_robot, scene, case, out["outcome"], floor)
 
 
 # --- the work list ---------------------------------------------------------------------

@@ -251,12 +251,11 @@ def measure(ticks: int = DEFAULT_TICKS, *, world: str = "kinematic", seed: int =
                     "mean_ms": float(ms.mean()), "traced": tracing,
                     "interactions": len(outcomes),
                 })
+                # the window has just collected: the snapshots need no collection of their own
                 if k == sample_every and not traced_before and trace:
                     tracemalloc.start(1)
-                    gc.collect()
                     snap0 = tracemalloc.take_snapshot()
                 if k == half_tick and tracemalloc.is_tracing():
-                    gc.collect()
                     half_snapshot = tracemalloc.take_snapshot()
         growth: list[dict[str, Any]] = []
         overall: list[dict[str, Any]] = []

@@ -297,7 +297,8 @@ class MatcherBase:
         given: Mapping[str, Any] | None = None,
     ) -> CommandMatch:
         fill = filler.fill(spec, mentions, toks, toks[0].t_s if toks else None, given)
-        twice = _named_twice(spec, fill.params) if not fill.missing else None
+        twice = spec.repeated_object(fill.params, filler.scene.has) if not fill.missing \
+            else None
         if twice is not None:
             # "swap the mug and the mug": a misheard word or a glance filled a slot with an
             # object already in the command; ask for the other one rather than offer it
@@ -381,18 +382,6 @@ def _stems(word: str) -> list[str]:
             if len(base) > 2 and base[-1] == base[-2]:
                 out.append(base[:-1])  # "putting" -> "put", "swapped" -> "swap"
     return out
-
-
-def _named_twice(spec: PrimitiveSpec, params: Mapping[str, Any]) -> str | None:
-    """The first object parameter whose object an earlier one already names, or ``None``."""
-    seen: set[Any] = set()
-    for slot in object_slots(spec):
-        value = params.get(slot)
-        if isinstance(value, str) and value:
-            if value in seen:
-                return slot
-            seen.add(value)
-    return None
 
 
 def _only(spec: PrimitiveSpec, slot: str) -> PrimitiveSpec:
