@@ -329,8 +329,10 @@ def test_spoken_command_through_the_microphone(playwright_driver: Any,
             state = wait_state(client, "'pick it up' heard via speech and the robot's "
                                "question", lambda s: user_lines(s, via="speech")
                                and s["question"], timeout_s=20.0)
-            chunks = tab.snapshot()["micChunks"]
-            tab.page.locator("#mic").press("Enter")  # off: a looping file is not heard again
+            snap = tab.snapshot()
+            chunks = snap["micChunks"]  # the page's total: the file's end stops the microphone
+            if snap["micOn"]:
+                tab.page.locator("#mic").press("Enter")  # off: a looping file is not heard again
             assert chunks > 0, "the page sent no microphone audio"
             heard = user_lines(state, via="speech")
             assert heard[0]["text"] == "pick it up", f"heard: {heard}"

@@ -298,3 +298,29 @@ def test_a_session_hears_the_stream_as_a_spoken_line(recognizer, spoken) -> None
         assert session.microphone.chunks == -(-len(pcm) // CHUNK)
     finally:
         session.close()
+
+
+@needs_espeak
+def test_a_stall_then_a_burst_is_one_utterance_not_two(recognizer, spoken) -> None:
+    """A loaded machine holds chunks back and then delivers them at once: the words must
+    stay one utterance with their own times (a 0.3 s lateness rule once cut "pick it | up"
+    and the browser test heard "the cup")."""
+    clock = FakeClock(20.0)
+    heard: list[Utterance] = []
+    mic = Microphone(clock, recognizer, heard=heard.append, threaded=False)
+    audio = _heard(Audio.concatenate([spoken, Audio.silence(1.0)]))
+    pcm = audio.pcm16()
+    chunks = [pcm[i:i + CHUNK] for i in range(0, len(pcm), CHUNK)]
+    chunk_s = CHUNK / 2 / RATE
+    begin = clock.now_s()
+    stall_from = begin + 0.3  # inside the words: nothing arrives for 0.8 s, then a burst
+    for k, chunk in enumerate(chunks):
+        captured = begin + (k + 1) * chunk_s
+        arrives = stall_from + 0.8 if stall_from <= captured < stall_from + 0.8 else captured
+        if arrives > clock.now_s():
+            clock.advance(arrives - clock.now_s())
+        mic.push_pcm(chunk)
+    assert mic.pump() == 1, [u.text for u in heard]
+    (utterance,) = heard
+    assert utterance.text == "put that there"
+    assert utterance.words[0].start_s - begin < 0.5, "the words keep their own times"

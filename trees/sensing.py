@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -231,7 +232,7 @@ class TrackIntent(py_trees.behaviour.Behaviour):
         # intents are a set, and confidences saturate at 1: ties go to the longer looked-at,
         # then the id — never to the set's (per-process, hash-seeded) order
         ranked = (*sorted(intents, key=lambda k: (-conf[k], -score.get(k, 0.0), k)), *recent)
-        target = self.estimator.target
+        target, ranked = _agreeing_target(self.estimator.target, ranked, conf)
         self.bb.set(keys.CONFIDENCE, conf)
         self.bb.set(keys.INTENTS, intents)
         self.bb.set(keys.RANKED, ranked)
@@ -291,3 +292,22 @@ class Listen(py_trees.behaviour.Behaviour):
 def read(bb: Any, key: str, default: Any = None) -> Any:
     """A blackboard value, or ``default`` while nobody has written it yet."""
     return bb.get(key) if bb.exists(key) else default
+
+
+def _agreeing_target(
+    target: Any, ranked: tuple[Any, ...], conf: Mapping[Any, float]
+) -> tuple[Any, tuple[Any, ...]]:
+    """The target and the ranking made to agree: the page marks the target and the dialogue
+    offers ``ranked[0]``, so they must be one object. A tie at the top confidence (sticky
+    glance saturates at 1) goes to the ranking's rule, the longer recently looked-at, rather
+    than the estimator's first key; a target a method chose by another rule than its
+    confidences is put first."""
+    if target is None or not ranked:
+        return target, ranked
+    top = ranked[0]
+    if top != target and conf.get(top) == conf.get(target):
+        return top, ranked
+    if top != target and target in ranked:
+        return target, (target, *(k for k in ranked if k != target))
+    return target, ranked
+

@@ -10,9 +10,10 @@ spectrum. The endpointing around it (minimum speech, end silence, pre- and post-
 waits for pocketsphinx.
 
 Clock: a chunk's samples are placed on the session clock as they arrive — the first chunk
-after a pause ends "now", the next ones follow on sample by sample — so "that" in "pour it
-into that bowl" is resolved against where the mouse was when the word was said (give or
-take the browser's buffering, tens of milliseconds).
+after the microphone goes on ends "now", the next ones follow on sample by sample however
+late or bunched they arrive — so "that" in "pour it into that bowl" is resolved against
+where the mouse was when the word was said (give or take the browser's buffering, tens of
+milliseconds, and any stall before the first chunk).
 """
 
 from __future__ import annotations
@@ -37,8 +38,12 @@ MAX_WAV_BYTES = 8 * 1024 * 1024  # about 4 min of 16 kHz 16-bit mono: a command 
 MAX_WAV_S = 30.0
 MAX_CHUNK_BYTES = 64 * 1024  # one websocket message of PCM: 2 s at 16 kHz
 VAD_MODE = 2  # 0 (least aggressive about calling noise speech) .. 3 (most)
-#: a chunk that starts this long after the last one ended begins a new stretch of audio
-PAUSE_S = 0.3
+#: a chunk that arrives this much later than its place after the last one begins a new
+#: stretch of audio. The page streams without gaps while its microphone is on (silence
+#: included) and says "stop" when it goes off, so a late chunk is a busy machine or network
+#: holding audio back, not a pause: cutting there split "pick it | up" on a loaded laptop.
+#: Only a hold-up longer than any such stall is taken as audio that never came.
+PAUSE_S = 2.0
 
 
 class WebRtcVad:
@@ -116,10 +121,11 @@ class Microphone:
         with self._lock:
             now = self.clock.now_s()
             start = now - n / TARGET_RATE_HZ
-            if self._next_t_s is None or start - self._next_t_s > PAUSE_S \
-                    or self._next_t_s - now > PAUSE_S:
-                t_s = start  # after a pause (or a clock jump): this chunk ended now
+            if self._next_t_s is None or start - self._next_t_s > PAUSE_S:
+                t_s = start  # the first chunk, or after audio that never came: it ended now
             else:
+                # sample by sample: late chunks (a stall) and a burst that runs ahead of the
+                # clock (the queue catching up) stay where their samples belong
                 t_s = self._next_t_s
             self._next_t_s = t_s + n / TARGET_RATE_HZ
             self.chunks += 1

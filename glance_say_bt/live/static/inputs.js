@@ -250,6 +250,7 @@ function onMicMessage(m, data) {
   try {
     S.ws.send(data.pcm);
     m.chunks += 1;
+    S.micChunksSent += 1;
   } catch (err) {
     m.dropped += 1;
   }

@@ -51,7 +51,8 @@ window.glanceSayLive = Object.freeze({
   snapshot: () => ({
     connected: wsReady(), role: S.role, world: S.world, image: [...S.image], seq: S.seq,
     gazeSent: S.gazeSent, pending: S.pending.size, latencies: [...S.latencies],
-    gazeP95: percentile(S.latencies, 95), micOn: !!S.mic, micChunks: S.mic ? S.mic.chunks : 0,
+    // micChunks: the page's total (a file-fed microphone ends itself when the file does)
+    gazeP95: percentile(S.latencies, 95), micOn: !!S.mic, micChunks: S.micChunksSent,
     egoFrame: !!S.egoBitmap, messages: S.messages.map((m) => ({ text: m.text, kind: m.kind })),
   }),
 });

@@ -42,7 +42,7 @@ export const S = {
   // gaze
   seq: 0, pending: new Map(), latencies: [],
   pointer: { inside: false, x: null, y: null, everEntered: false },
-  spaceHeld: false, gazeSent: 0,
+  spaceHeld: false, gazeSent: 0, micChunksSent: 0, // every microphone chunk this page sent
   // connection
   backoff: BACKOFF_MIN_MS, reconnectTimer: null, reconnectAt: 0, everConnected: false,
   // microphone
