@@ -280,7 +280,7 @@ def test_dropouts_and_out_of_image_samples_play_as_none_with_counts() -> None:
     got = [replay.gaze(0.1 * k + 0.01, {}) for k in range(len(track))]
     assert [k for k, g in enumerate(got) if g is None] == [10, 11, 20]
     assert replay.counts == {"ok": 120, "dropout": 2, "outside": 1, "gap": 0, "before": 0,
-                             "ended": 0}
+                             "ended": 0, "no_pose": 0}
     report = edited.report()
     assert (report.dropouts, report.outside, report.ok) == (2, 1, 120)
 

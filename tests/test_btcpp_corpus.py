@@ -21,6 +21,8 @@ from typing import Any
 import py_trees
 import pytest
 
+from glance_say_bt.cli import main
+from glance_say_bt.cli.plugins import plugin_palette
 from glance_say_bt.clock import FakeClock
 from glance_say_bt.trees.xml_loader import (
     NodePalette,
@@ -98,13 +100,42 @@ def test_most_of_bt_cpps_own_trees_validate_and_load() -> None:
     assert share >= BTCPP_SHARE, (f"{share:.0%} of {len(files)}", refused)
 
 
+NAV2_MODELS = CORPUS / "navigation2" / "nav2_tree_nodes.xml"
+
+
 def test_navs_trees_validate_against_bt_cpps_builtins() -> None:
-    # Nav2's own nodes (Wait, Spin ...) are stand-ins; this project's leaves of the same
-    # names (a Wait with seconds=) would be checked instead of Nav2's, so they are left out
+    # Nav2's own nodes (Wait, Spin ...) are stand-ins; this project's leaves left out
     palette = NodePalette.from_registry(include_registry=False)
     refused = {p.name: why for p in _files("navigation2/", throws=False)
                if (why := _accepts(p, palette)) is not None}
     assert refused == {}
+
+
+def test_navs_trees_load_with_the_full_palette_and_navs_models() -> None:
+    # Nav2's models file declares its nodes (its Wait takes wait_duration, this project's
+    # Wait seconds): the declared nodes win, as registering them in BT.CPP's factory does
+    full = plugin_palette()
+    nav2 = plugin_palette(models=[NAV2_MODELS])
+    assert nav2["Wait"] is not full["Wait"] and nav2["Sequence"] is full["Sequence"]
+    files = _files("navigation2/", throws=False)
+    for path in files:
+        assert [d.message for d in validate_tree(path, palette=nav2)
+                if d.severity == "error"] == [], path.name
+        py_trees.blackboard.Blackboard.clear()
+        load_tree(path, palette=nav2, ctx=CTX)
+    # without the models, the full palette's Wait is checked, and the error says why
+    clashes = [d.message for p in files for d in validate_tree(p, palette=full)
+               if "wait_duration" in d.message]
+    assert clashes and all("another project's Wait?" in m for m in clashes)
+
+
+def test_cli_validates_navs_trees_with_its_models(capsys: pytest.CaptureFixture[str]) -> None:
+    files = [str(p) for p in _files("navigation2/", throws=False)]
+    assert main(["tree", "validate", "--models", str(NAV2_MODELS), *files]) == 0
+    out = capsys.readouterr().out
+    assert out.count(": valid") == len(files)
+    assert main(["tree", "validate", "--models", str(CORPUS / "NOTICE"), files[0]]) == 2
+    assert "error: --models" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("name", [

@@ -184,3 +184,42 @@ def test_a_realsense_is_the_robot_view_and_its_loss_stops_the_arm(monkeypatch) -
             "stopped the arm" in line["text"] for line in s["dialogue"]), timeout_s=10.0)
         assert any(line["text"] == "stop" or "camera" in line["text"]
                    for line in state["dialogue"]), state["dialogue"]
+
+
+# ------------------------------------------------------------------ --world/--robot/--camera
+@pytest.mark.parametrize(("given", "want"), [
+    ((None, None, None), ("sim", "world", "world")),
+    ((None, "sim", None), ("sim", "world", "world")),
+    ((None, "kinematic", "sim"), ("kinematic", "world", "world")),
+    (("kinematic", "world", "world"), ("kinematic", "world", "world")),
+    ((None, "franky:10.0.0.2", None), ("kinematic", "franky:10.0.0.2", "world")),
+    ((None, None, "realsense:123"), ("kinematic", "world", "realsense:123")),
+    ((None, "kinematic", "realsense"), ("kinematic", "world", "realsense")),
+])
+def test_the_issues_device_spelling_picks_the_world(given, want) -> None:
+    from glance_say_bt.live.specs import resolve_world
+
+    assert resolve_world(*given) == want
+
+
+@pytest.mark.parametrize(("given", "says"), [
+    (("sim", "kinematic", None), "two worlds"),
+    ((None, "sim", "realsense"), "needs the kinematic world"),
+    (("sim", "franky:host", None), None),  # LiveConfig refuses it (a real device, the twin)
+    ((None, "bogus", None), "--robot must be one of sim, kinematic"),
+    ((None, None, "webcam"), "--camera must be one of sim"),
+])
+def test_a_clash_of_world_and_devices_is_named(given, says) -> None:
+    from glance_say_bt.live.specs import resolve_world
+
+    if says is None:
+        assert resolve_world(*given)[0] == "sim"
+        return
+    with pytest.raises(ValueError, match=says):
+        resolve_world(*given)
+
+
+def test_the_cli_says_a_clash_and_exits_2(capsys) -> None:
+    assert main(["live", "--world", "sim", "--robot", "kinematic"]) == 2
+    said = capsys.readouterr()
+    assert "two worlds" in said.out + said.err

@@ -119,14 +119,24 @@ def test_unclear_twice_gives_up_and_goes_home() -> None:
     assert "Sorry, I did not understand. Please tell me again." in said
 
 
-def test_no_plan_is_explained_to_the_user() -> None:
+def test_an_impossible_command_is_refused_with_the_reason_before_any_motion() -> None:
+    """"pick up the bowl" (a bowl is not graspable) is refused as soon as it is understood,
+    saying why, and the arm never leaves home (it used to go, offer, plan, and then say
+    "Sorry, I could not do that"; plan failures are explained in test_recovery)."""
     scene = MockScene.standard()
     session, robot, dialogue = _session(scene, "bowl", "pick up the bowl")  # bowl: not graspable
+    poses: list[tuple[int, object]] = []  # (lines said, arm pose) per tick
+    session.on_tick.append(lambda s: poses.append((len(dialogue.said), robot.ee_pose())))
     done = session.run_until(session.interaction_over, 1000)
     session.close()
-    assert done and session.outcome.startswith("failed: "), session.outcome
-    assert any(t.startswith("Sorry, I could not do that") for _, t in dialogue.said)
-    assert robot.ee_pose().distance_m(robot.home_pose) < 0.01
+    assert done and session.outcome == "not understood: no answer", session.outcome
+    first = dialogue.said[0][1]
+    assert "bowl" in first and not first.startswith("Shall I"), dialogue.said
+    # from the refusal until the give-up line the arm stays where the glance-drift left it
+    # (shared control's pre-command assistance is not motion for the command)
+    held = [pose for n, pose in poses if n == 1]
+    assert held and all(p.distance_m(held[0]) < 1e-9 for p in held), \
+        "the arm moved for a refused command"
 
 
 def test_broken_gaze_and_perception_do_not_crash_the_tick_loop() -> None:

@@ -113,11 +113,15 @@ def test_export_root_writes_the_built_tree_and_loads_back(tmp_path: Path) -> Non
     text = out.read_text()
     model = {e.attrib["ID"]: e.tag for e in ET.fromstring(text).find("TreeNodesModel")}
     assert model["ExecuteCommand"] == "Control" and model["Listen"] == "Action"
-    # its leaves are Python objects XML cannot build: they load back as stand-ins
-    assert any("unknown node" in d.message for d in validate_tree(out, palette=PALETTE))
-    assert [d for d in validate_tree(out, palette=PALETTE, allow_unknown=True)
-            if d.severity == "error"] == []
-    loaded = load_tree(out, palette=PALETTE, allow_unknown=True)
+    # its leaves are Python objects XML cannot build: the file's own <TreeNodesModel>
+    # declares them, so they load back as declared stand-ins, without --allow-unknown
+    diagnostics = validate_tree(out, palette=PALETTE)
+    assert [d for d in diagnostics if d.severity == "error"] == []
+    (note,) = [d.message for d in diagnostics if "declared in the file's" in d.message]
+    unregistered = sorted(set(model) - set(PALETTE))
+    assert "Listen" in unregistered and "Approach" not in unregistered
+    assert note.startswith(f"{len(unregistered)} node(s)") and unregistered[0] in note
+    loaded = load_tree(out, palette=PALETTE)
 
     def outline(node: py_trees.behaviour.Behaviour) -> Any:
         kind = ("composite" if isinstance(node, py_trees.composites.Composite) else
@@ -182,3 +186,31 @@ def test_cmd_tree_validate_exit_codes(tmp_path: Path) -> None:
     console = Console(file=io.StringIO(), width=200)
     assert cmd_tree_validate([good, good], console, palette=PALETTE) == 0
     assert cmd_tree_validate([good, tmp_path / "absent.xml"], console, palette=PALETTE) == 2
+
+
+def test_cli_export_root_reloads_without_allow_unknown(tmp_path: Path,
+                                                       capsys: pytest.CaptureFixture[str]) -> None:
+    first, second = tmp_path / "root.xml", tmp_path / "again.xml"
+    assert _run(["tree", "export", "--root", "-o", str(first)], capsys)[0] == 0
+    code, out = _run(["tree", "validate", str(first)], capsys)
+    assert code == 0 and f"{first}: valid" in out, out
+    # exporting the export writes the same file: the same tree, the same declarations
+    assert _run(["tree", "export", str(first), "-o", str(second)], capsys)[0] == 0
+    assert second.read_text() == first.read_text()
+
+
+def test_a_declaration_unlike_the_registered_leaf_is_another_projects_node() -> None:
+    xml = """<root BTCPP_format="4">
+<TreeNodesModel><Action ID="Wait"><input_port name="wait_duration"/></Action></TreeNodesModel>
+<BehaviorTree><Wait wait_duration="5"/></BehaviorTree></root>"""
+    strict = validate_tree(xml, palette=PALETTE)
+    first_error = next(d for d in strict if d.severity == "error")
+    assert first_error.line == 2 and "another project's node" in first_error.message
+    lenient = validate_tree(xml, palette=PALETTE, allow_unknown=True)
+    assert [d for d in lenient if d.severity == "error"] == []
+    loaded = load_tree(xml, palette=PALETTE, allow_unknown=True)
+    assert type(loaded).__module__.endswith("xml_forms")  # the declared stand-in
+    # a declaration that matches this project's Wait keeps it
+    ours = xml.replace("wait_duration", "seconds")
+    assert [d for d in validate_tree(ours, palette=PALETTE) if d.severity == "error"] == []
+    assert type(load_tree(ours, palette=PALETTE)) is PALETTE["Wait"]

@@ -11,6 +11,7 @@ import sys
 import textwrap
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import py_trees
 import pytest
@@ -124,3 +125,126 @@ def test_plugin_option_imports_a_module_for_every_registry_command(
     assert main(["primitives", "--plugin", "no_such_plugin_module"]) == 2
     assert "plugin 'no_such_plugin_module' (--plugin): cannot import it" in \
         capsys.readouterr().out
+
+
+NAV2_WAIT = '''
+"""A stand-in for Nav2's Wait, whose ports are not this project's Wait's."""
+from typing import ClassVar
+
+import py_trees
+from py_trees.ports import PortInformation, PortsMixin
+
+
+class Wait(PortsMixin, py_trees.behaviour.Behaviour):
+    INPUT_PORTS: ClassVar[dict] = {"wait_duration": PortInformation(float, default_value=1.0)}
+    OUTPUT_PORTS: ClassVar[dict] = {}
+
+    def update(self):
+        return py_trees.common.Status.SUCCESS
+'''
+
+
+@pytest.fixture
+def _forget_nav2_wait() -> Iterator[None]:
+    from glance_say_bt.trees.xml_loader import default_palette
+
+    ours = default_palette()["Wait"]
+    yield
+    py_trees.ports._REGISTRY["Wait"] = ours
+    sys.modules.pop("nav2_wait_plugin", None)
+    plugins._LOADED.pop("nav2_wait_plugin", None)
+
+
+@pytest.mark.usefixtures("_forget_nav2_wait")
+def test_a_plugins_leaf_wins_over_this_projects_leaf_of_the_same_id(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from glance_say_bt.trees.xml_loader import default_palette
+
+    ours = default_palette()["Wait"]
+    (tmp_path / "nav2_wait_plugin.py").write_text(NAV2_WAIT)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    tree = tmp_path / "nav2.xml"
+    tree.write_text('<root BTCPP_format="4"><BehaviorTree><Wait wait_duration="5"/>'
+                    "</BehaviorTree></root>")
+    assert main(["tree", "validate", str(tree)]) == 1
+    assert "unknown attribute 'wait_duration' on Wait" in capsys.readouterr().out
+    with pytest.warns(UserWarning, match="'Wait' is already registered"):
+        assert main(["tree", "validate", str(tree), "--plugin", "nav2_wait_plugin"]) == 0
+    # the plugin's leaf wins even when this project's leaf registers again after it
+    py_trees.ports._REGISTRY["Wait"] = ours
+    palette = plugins.plugin_palette(["nav2_wait_plugin"])
+    assert palette["Wait"] is not ours and "wait_duration" in palette.attributes("Wait")
+    assert plugins.plugin_palette(["nav2_wait_plugin"], builtins_only=True)["Wait"] \
+        is palette["Wait"]
+
+
+# --------------------------------------------------------------------------------------------
+# --plugin on demo, live and bench language: the designer's primitive is understood
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.usefixtures("_forget_the_plugin")
+def test_demo_plugin_primitive_is_understood(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import io
+
+    (tmp_path / "whisk_plugin.py").write_text(PLUGIN.format(tag="WhiskTest", name="whisk"))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr("sys.stdin", io.StringIO("whisk the bowl\nyes\n"))
+    args = ["demo", "--interactive", "--world", "kinematic", "--log", str(tmp_path / "d.jsonl"),
+            "--out", str(tmp_path / "demo")]
+    assert main([*args, "--plugin", "whisk_plugin"]) == 0
+    # the robot offers the designer's primitive by its name: its registry knows "whisk"
+    assert "Shall I whisk the bowl?" in capsys.readouterr().out
+
+
+@pytest.mark.usefixtures("_forget_the_plugin")
+def test_live_plugin_primitive_reaches_the_sessions_tree(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from glance_say_bt.live import run as live_run
+    from glance_say_bt.live.session import LiveSession
+    from glance_say_bt.testing.speech import CountingRecognizer
+
+    (tmp_path / "whisk_plugin.py").write_text(PLUGIN.format(tag="WhiskTest", name="whisk"))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    seen: list[Any] = []
+    monkeypatch.setattr(live_run, "run_live", lambda config, **_: seen.append(config) or 0)
+    assert main(["live", "--world", "kinematic", "--matcher", "keyword", "--log",
+                 str(tmp_path / "live.jsonl"), "--plugin", "whisk_plugin"]) == 0
+    (config,) = seen
+    assert "whisk" in config.registry
+    session = LiveSession(config, recognizer=CountingRecognizer()).setup()
+    try:
+        registries = [getattr(n, "registry", None) for n in session.session.tree.root.iterate()]
+        assert any(r is config.registry for r in registries)
+    finally:
+        session.close()
+
+
+@pytest.mark.usefixtures("_forget_the_plugin")
+def test_bench_language_plugin_primitive_is_scored(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import json
+    import shutil
+
+    (tmp_path / "whisk_plugin.py").write_text(PLUGIN.format(tag="WhiskTest", name="whisk"))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    data_dir = Path(__file__).resolve().parent / "data"
+    shutil.copy(data_dir / "language_scene.json", tmp_path / "language_scene.json")
+    lines = (data_dir / "language_commands.jsonl").read_text().splitlines()[:3]
+    lines.append(json.dumps({"id": "whisk-001", "text": "whisk the bowl", "category": "plain",
+                             "kind": "command", "primitive": "whisk", "ambiguous": False,
+                             "args": {"x": "bowl"}, "asks": False}))
+    data = tmp_path / "language_commands.jsonl"
+    data.write_text("\n".join(lines) + "\n")
+    args = ["bench", "language", "--data", str(data), "--no-speech", "--no-heldout",
+            "--out", str(tmp_path / "out")]
+    assert main(args) == 2  # without the plugin, 'whisk' is no primitive
+    assert "whisk" in capsys.readouterr().out
+    assert main([*args, "--plugin", "whisk_plugin"]) == 0
+    result = json.loads((tmp_path / "out" / "language.json").read_text())
+    assert "whisk" in json.dumps(result)

@@ -4,9 +4,11 @@ After a command the arm goes to the inferred target (with shared control: commit
 along the paper's ``v_post``, see :mod:`glance_say_bt.trees.shared_control`; without: hovers
 above it) and asks for confirmation:
 *yes* → execute; *no* → go to the object of second-highest confidence and ask again;
-*no* again → return home, reset intent and wait for the next glance. An ambiguous or
-incomplete command gets a clarifying question first. "Stop" is not handled here: the root's
-stop branch pre-empts this whole subtree at any tick.
+*no* again → return home, reset intent and wait for the next glance. When it asks (at the
+object, as the arm sets off, or not at all) is the confirmation protocol,
+:mod:`glance_say_bt.trees.confirm`. An ambiguous or incomplete command gets a clarifying
+question first. "Stop" is not handled here: the root's stop branch pre-empts this whole
+subtree at any tick.
 """
 
 from __future__ import annotations
@@ -18,21 +20,26 @@ from py_trees.common import Access, Status
 
 from glance_say_bt.clock import Clock
 from glance_say_bt.control.shared import SharedControlConfig
-from glance_say_bt.dialogue.answers import classify_answer
+from glance_say_bt.dialogue.answers import classify_reply
 from glance_say_bt.dialogue.io import DialogueIO, Utterance
 from glance_say_bt.dialogue.matcher import CommandMatch, CommandMatcher, IntentSnapshot
+from glance_say_bt.dialogue.refusal import refuse_infeasible
 from glance_say_bt.primitives.context import PrimitiveContext
 from glance_say_bt.primitives.jobs import Job
 from glance_say_bt.registry import PrimitiveRegistry
-from glance_say_bt.spatial import Pose
 from glance_say_bt.topology.relations import STATIC_PREDICATES, parse_conditions
 from glance_say_bt.trees import keys
-from glance_say_bt.trees.arm import ArmGoalLeaf, GoHome, SetDownHeld
+from glance_say_bt.trees.arm import GoHome, SetDownHeld
+from glance_say_bt.trees.confirm import (
+    DEFAULT_CONFIRM,
+    ConfirmProtocol,
+    confirmed_branch,
+    go_to_offer,
+    resolve_confirm,
+)
 from glance_say_bt.trees.planner import NoPlan, PlanNode, plan, release_blackboards
 from glance_say_bt.trees.sensing import read
-from glance_say_bt.trees.shared_control import CommitToTarget, await_command
-
-HOVER_ABOVE_M = 0.15  # how far above an object's top the arm offers it
+from glance_say_bt.trees.shared_control import await_command
 
 
 class BlackboardLeaf(py_trees.behaviour.Behaviour):
@@ -90,6 +97,16 @@ class MatchingLeaf(BlackboardLeaf):
         self._match_job = None
         return job.result()
 
+    def _checked(self, match: CommandMatch) -> CommandMatch:
+        """``match``, or its refusal with the reason when what it names cannot take its part
+        ("pour the cup onto the table": a table holds nothing), before any motion for it
+        (:func:`~glance_say_bt.dialogue.refusal.refuse_infeasible`, on the matcher's
+        registry: a designer's own primitives' preconditions count too)."""
+        registry = getattr(getattr(self, "matcher", None), "registry", None)
+        if isinstance(registry, PrimitiveRegistry):
+            return refuse_infeasible(match, self.ctx.scene, registry)
+        return match
+
     def _drop_match(self) -> None:
         if self._match_job is not None:
             self._match_job.cancel()
@@ -132,6 +149,7 @@ class HearCommand(MatchingLeaf):
         match = self._taken_match()
         if match is None:
             return Status.RUNNING
+        match = self._checked(match)
         utterance = self._heard
         self.bb.set(keys.COMMAND, match)
         self.bb.set(keys.OUTCOME, "")  # a new interaction; its leaves say how it ends
@@ -163,6 +181,7 @@ class Clarify(MatchingLeaf):
 
     READS = (keys.RANKED, keys.CONFIDENCE, keys.HISTORY)
     WRITES = (keys.UTTERANCE, keys.COMMAND, keys.OUTCOME)
+    _cancelled = False
 
     def __init__(
         self,
@@ -185,7 +204,17 @@ class Clarify(MatchingLeaf):
     def initialise(self) -> None:
         self._drop_match()
         self.asked = 0
-        self._ask()
+        match: CommandMatch | None = read(self.bb, keys.COMMAND)
+        self._cancelled = match is not None and match.kind == "no" and match.cancel
+        if not self._cancelled:  # "never mind" as the command: nothing to ask
+            self._ask()
+
+    def _called_off(self, match: CommandMatch) -> Status:
+        """"never mind", "don't do that" answering the question: the request is off (the
+        subtree's give-up branch says so and goes home)."""
+        self.bb.set(keys.OUTCOME, "cancelled")
+        self.feedback_message = f"called off: {match.text!r}"
+        return Status.FAILURE
 
     def _ask(self) -> None:
         match: CommandMatch = read(self.bb, keys.COMMAND)
@@ -196,6 +225,8 @@ class Clarify(MatchingLeaf):
         self.feedback_message = f"asked: {question}"
 
     def update(self) -> Status:
+        if self._cancelled:
+            return self._called_off(read(self.bb, keys.COMMAND))
         if self._match_job is None:
             utterance = self.take_utterance()
             if utterance is None:
@@ -213,7 +244,7 @@ class Clarify(MatchingLeaf):
         match = self._taken_match()
         if match is None:
             return Status.RUNNING
-        return self._answered(match)
+        return self._answered(self._checked(match))
 
     def _waiting(self) -> Status:
         if self.clock is not None and \
@@ -229,6 +260,8 @@ class Clarify(MatchingLeaf):
         if match.kind == "command":
             self.feedback_message = f"clarified: {match.describe(self.ctx.scene)}"
             return Status.SUCCESS
+        if match.kind == "no" and (match.cancel or match.negated):
+            return self._called_off(match)
         if self.asked >= self.max_questions:
             self.dialogue.say("Sorry, I did not understand. Please tell me again.")
             self.bb.set(keys.OUTCOME, "not understood")
@@ -304,7 +337,7 @@ class ChooseCandidates(BlackboardLeaf):
 class OfferCandidate(BlackboardLeaf):
     """Picks candidate ``index`` (0 = best) as the object the arm offers."""
 
-    READS = (keys.CANDIDATES, keys.COMMAND)
+    READS = (keys.CANDIDATES, keys.COMMAND, keys.OUTCOME)
     WRITES = (keys.CANDIDATE, keys.COMMAND)
 
     def __init__(self, index: int, name: str | None = None):
@@ -312,6 +345,9 @@ class OfferCandidate(BlackboardLeaf):
         self.index = index
 
     def update(self) -> Status:
+        if read(self.bb, keys.OUTCOME) == "cancelled":  # "never mind" to the last offer
+            self.feedback_message = "the request was called off"
+            return Status.FAILURE
         candidates = read(self.bb, keys.CANDIDATES, ())
         if self.index >= len(candidates):
             self.feedback_message = f"no candidate number {self.index + 1}"
@@ -328,44 +364,11 @@ class OfferCandidate(BlackboardLeaf):
         return Status.SUCCESS
 
 
-class HoverAbove(ArmGoalLeaf):
-    """Moves the arm above the offered object, so the user sees what the robot understood."""
-
-    def __init__(
-        self, ctx: PrimitiveContext, height_m: float = HOVER_ABOVE_M, name: str = "HoverAbove"
-    ):
-        super().__init__(ctx, name)
-        self.height_m = height_m
-        self.target: str | None = None
-        self.bb = self.attach_blackboard_client(name)
-        self.bb.register_key(keys.CANDIDATE, access=Access.READ)
-
-    def initialise(self) -> None:
-        self.target = read(self.bb, keys.CANDIDATE)
-        scene, robot = self.ctx.scene, self.ctx.robot
-        if self.target is None or not scene.has(self.target):
-            self.target = None
-            return
-        obj = scene.object(self.target)
-        above = Pose(
-            (obj.pose.pos_m[0], obj.pose.pos_m[1], scene.top_z_m(self.target) + self.height_m),
-            robot.home_pose.quat_xyzw,
-        )
-        robot.move_to(above)
-        self.feedback_message = f"moving above {self.target}"
-
-    def update(self) -> Status:
-        if self.target is None:
-            self.feedback_message = "no object to offer"
-            return Status.FAILURE
-        return self.goal_outcome(f"above {self.target}", f"cannot reach above {self.target}")
-
-
 class AskConfirmation(BlackboardLeaf):
     """Says the command with the offered object and waits for yes or no (timeout: no)."""
 
     READS = (keys.COMMAND,)
-    WRITES = (keys.UTTERANCE,)
+    WRITES = (keys.UTTERANCE, keys.OUTCOME)
 
     def __init__(
         self,
@@ -389,10 +392,14 @@ class AskConfirmation(BlackboardLeaf):
     def update(self) -> Status:
         utterance = self.take_utterance()
         if utterance is not None:
-            answer = classify_answer(utterance.text)
+            answer = classify_reply(utterance.text)
             if answer == "yes":
                 self.feedback_message = "confirmed"
                 return Status.SUCCESS
+            if answer == "cancel":  # "never mind": no second offer, home
+                self.bb.set(keys.OUTCOME, "cancelled")
+                self.feedback_message = "called off"
+                return Status.FAILURE
             if answer == "no":
                 self.feedback_message = "declined"
                 return Status.FAILURE
@@ -588,11 +595,15 @@ def confirmation_subtree(
     *,
     confirm_timeout_s: float = 20.0,
     shared_control: SharedControlConfig | None = None,
+    confirm: ConfirmProtocol | str = DEFAULT_CONFIRM,
 ) -> py_trees.behaviour.Behaviour:
     """One interaction: command → (clarify) → offer best → (offer second) → execute → home.
 
-    An offer moves the arm toward the object and asks "Shall I …?" at once, in parallel;
-    the answer "yes" ends it wherever the arm is.
+    ``confirm`` (a :data:`~glance_say_bt.trees.confirm.ConfirmProtocol`, default
+    :data:`~glance_say_bt.trees.confirm.DEFAULT_CONFIRM`) says how an offer goes
+    (:mod:`glance_say_bt.trees.confirm`): ``"paper"`` goes to the object, stops there and
+    then asks "Shall I …?"; ``"while-moving"`` asks as the arm sets off, and "yes" ends the
+    offer wherever the arm is; ``"none"`` acts on the first inference without asking.
 
     Declined twice, unclear, or failed: home, reset intent, wait for the next glance. The
     subtree ends SUCCESS either way (the outcome is on the blackboard), so the root simply
@@ -603,36 +614,20 @@ def confirmation_subtree(
     (``CommitToTarget``), and ``continuous`` also drifts toward the intents while waiting
     for the command (``AwaitCommand``: ``HearCommand`` ∥ ``AssistBeforeCommand``).
     """
+    protocol = resolve_confirm(confirm)
     config = shared_control if shared_control is not None else SharedControlConfig(mode="off")
-
-    def go_to_offer(index: int) -> py_trees.behaviour.Behaviour:
-        if config.mode == "off":
-            return HoverAbove(ctx, name=f"HoverAbove{index + 1}")
-        return CommitToTarget(ctx, config, name=f"CommitTo{index + 1}")
-
-    def offer(index: int) -> py_trees.behaviour.Behaviour:
-        # the question is asked as the arm sets off: its motion shows the object while the
-        # user hears the question, and the answer comes while it travels. "Yes" hands the
-        # arm to the plan where it is (the plan's first move goes on to the same object at
-        # the primitive's speed); "no" halts it and the next candidate is offered; an offer
-        # the arm cannot reach fails with its reason.
-        ask = AskConfirmation(ctx, dialogue, clock, confirm_timeout_s, name=f"Confirm{index + 1}")
-        ask_while_moving = py_trees.composites.Parallel(
-            f"ShowAndAsk{index + 1}",
-            policy=py_trees.common.ParallelPolicy.SuccessOnSelected([ask], synchronise=True),
-            children=[go_to_offer(index), ask],
-        )
-        seq = py_trees.composites.Sequence(f"Offer{index + 1}", memory=True)
-        seq.add_children([OfferCandidate(index), ask_while_moving])
-        return seq
+    confirmed = confirmed_branch(
+        protocol,
+        choose=OfferCandidate,
+        go_to=lambda i: go_to_offer(ctx, config, i),
+        ask=lambda i: AskConfirmation(ctx, dialogue, clock, confirm_timeout_s,
+                                      name=f"Confirm{i + 1}"),
+    )
 
     understood = py_trees.composites.Selector("Understood", memory=True)
     understood.add_children(
         [CommandIsComplete("CommandIsComplete"), Clarify(matcher, ctx, dialogue, clock=clock)]
     )
-    confirmed = py_trees.composites.Selector("Confirmed", memory=True)
-    confirmed.add_children([offer(0), offer(1)])
-
     attempt = py_trees.composites.Sequence("Attempt", memory=True)
     attempt.add_children(
         [

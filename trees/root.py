@@ -7,13 +7,16 @@
     └── Act (Selector, reactive)
         ├── Stop: StopRequested → SafeStop (brake, set down, home, reset, clear)
         └── Interaction: HearCommand (∥ AssistBeforeCommand) → clarify
-                         → offer best / second (go to it → confirm) → execute → home
+                         → offer best / second (go to it ∥ confirm) → execute → home
 
 Sensing runs every tick, so intent keeps tracking while the arm moves; the stop branch has
 the highest priority, so a "stop" pre-empts the interaction at any tick. Shared control
 (``build_root(shared_control=...)``) decides how the arm moves around the command: in the
 paper's ``continuous`` mode it drifts toward the intents while waiting and commits to the
 offered object after; ``discrete`` waits, then commits; ``off`` waits, then hovers above.
+The confirmation protocol (``build_root(confirm=...)``, :mod:`glance_say_bt.trees.confirm`)
+decides when it asks: as the arm sets off (``"while-moving"``, the default: go to it ∥
+confirm), once it is there (``"paper"``: go to it → confirm) or not at all (``"none"``).
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ from glance_say_bt.primitives.library import builtin_registry
 from glance_say_bt.registry import PrimitiveRegistry
 from glance_say_bt.sources import EgoObjectSource, GazeSource
 from glance_say_bt.trees import keys
+from glance_say_bt.trees.confirm import DEFAULT_CONFIRM, ConfirmProtocol, resolve_confirm
 from glance_say_bt.trees.dialogue import confirmation_subtree
 from glance_say_bt.trees.frontends import FrontEnd, make_frontend
 from glance_say_bt.trees.perception import (
@@ -107,6 +111,7 @@ def build_root(
     robot_view: RobotViewSource | None = None,
     aligner: Aligner | None = None,
     frontend: FrontEnd | str | None = None,
+    confirm: ConfirmProtocol | str = DEFAULT_CONFIRM,
 ) -> py_trees.behaviour.Behaviour:
     """The root behaviour; wrap it in :class:`Session` (or a BehaviourTree) to tick it.
 
@@ -127,8 +132,13 @@ def build_root(
     :class:`~glance_say_bt.trees.frontends.FrontEnd` or its name; default ``"ours"``, the
     confirmation dialogue); its own intent estimator is used unless ``estimator`` is given,
     and ``shared_control`` applies as passed (give it the front-end's
-    ``shared_control`` to run it as designed).
+    ``shared_control`` to run it as designed). ``confirm``: when the confirmation dialogue
+    asks (:mod:`glance_say_bt.trees.confirm`: ``"paper"`` at the object, ``"while-moving"``
+    as the arm sets off, ``"none"`` never; default :data:`~glance_say_bt.trees.confirm.
+    DEFAULT_CONFIRM`), for ours and the front-ends built on its dialogue (``takes_confirm``);
+    the other front-ends keep their own.
     """
+    protocol = resolve_confirm(confirm)
     config = resolve_shared_control(shared_control)
     front = make_frontend(frontend)
     if estimator is None:
@@ -155,22 +165,18 @@ def build_root(
             Listen(world.dialogue),
         ]
     )
+    if front.name == "ours":
+        interaction = confirmation_subtree(ctx, registry, matcher, world.dialogue, ctx.clock,
+                                           confirm_timeout_s=confirm_timeout_s,
+                                           shared_control=config, confirm=protocol)
+    elif getattr(front, "takes_confirm", False):
+        interaction = front.interaction(ctx, registry, matcher, world.dialogue, ctx.clock,
+                                        config, confirm=protocol)
+    else:
+        interaction = front.interaction(ctx, registry, matcher, world.dialogue, ctx.clock,
+                                        config)
     act = py_trees.composites.Selector("Act", memory=False)
-    act.add_children(
-        [
-            stop_branch(ctx, world.dialogue),
-            confirmation_subtree(
-                ctx,
-                registry,
-                matcher,
-                world.dialogue,
-                ctx.clock,
-                confirm_timeout_s=confirm_timeout_s,
-                shared_control=config,
-            ) if front.name == "ours" else front.interaction(
-                ctx, registry, matcher, world.dialogue, ctx.clock, config),
-        ]
-    )
+    act.add_children([stop_branch(ctx, world.dialogue), interaction])
     root = py_trees.composites.Sequence("GlanceSay", memory=False)
     root.add_children([sense, act])
     return root

@@ -107,7 +107,7 @@ def export_document(
     if validator.main_id is not None:
         out.set("main_tree_to_execute", validator.main_id)
     model = tree_nodes_model(
-        [(t, palette[t]) for t in palette]
+        [(t, palette[t]) for t in palette if not is_stand_in(palette[t])]
         + [(t, validator.palette[t]) for t in validator.palette
            if not is_stand_in(validator.palette[t])])
     for tag in sorted(validator.palette):
@@ -120,6 +120,9 @@ def export_document(
     for _, declared in sorted(validator.models.items()):
         if declared.kind == "SubTree" and declared.elem is not None:
             model.append(declared.elem)
+    # one order, by ID (SubTrees last), whatever was declared where: the export of an
+    # export is the same file
+    model[:] = sorted(model, key=lambda e: (e.tag == "SubTree", e.attrib.get("ID", "")))
     for tree in validator.trees.values():
         out.append(tree)
     out.append(model)

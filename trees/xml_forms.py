@@ -104,7 +104,8 @@ def read_models(root: ET.Element) -> tuple[dict[str, NodeModel], list[tuple[ET.E
             model = NodeModel(entry.tag, node_id, elem=entry)
             for port in entry:
                 direction = {"input_port": "input", "output_port": "output",
-                             "inout_port": "inout"}.get(port.tag)
+                             "inout_port": "inout",  # Nav2's models file: bidirectional_port
+                             "bidirectional_port": "inout"}.get(port.tag)
                 name = port.attrib.get("name")
                 if direction is None:
                     problems.append((port, f"unexpected <{port.tag}> in the model of "
@@ -151,6 +152,8 @@ class _StandIn(PortsMixin, register=False):
     OUTPUT_PORTS: ClassVar[dict[str, PortInformation]] = {}
     XML_CHILDREN: ClassVar[tuple[int, int | None]] = (0, 0)
     STAND_IN: ClassVar[bool] = True
+    #: where the node is declared (a ``<TreeNodesModel>``); "" for one guessed from its use
+    DECLARED_BY: ClassVar[str] = ""
 
 
 class _StandInLeaf(_StandIn, py_trees.behaviour.Behaviour, register=False):
@@ -184,11 +187,11 @@ class _StandInSequence(_StandIn, py_trees.composites.Sequence, register=False):
 
 
 def stand_in_class(tag: str, child_counts: Iterable[int], attributes: Iterable[str],
-                   model: NodeModel | None = None) -> type:
+                   model: NodeModel | None = None, declared_by: str = "") -> type:
     """An opaque ``PortsMixin`` class for the unknown node ``tag``: a leaf (FAILURE when
     ticked), a pass-through decorator or a sequence, by the child counts it is used with (or
     its model's kind); its ports are the model's, else every attribute it is used with (any
-    value, optional)."""
+    value, optional). ``declared_by`` names the model's file (see ``DECLARED_BY``)."""
     counts = list(child_counts) or [0]
     kind = model.kind if model is not None else None
     if kind == "Decorator" or (kind is None and min(counts) == max(counts) == 1):
@@ -208,6 +211,7 @@ def stand_in_class(tag: str, child_counts: Iterable[int], attributes: Iterable[s
         for attr in sorted(set(attributes)):
             inputs[attr] = Port(_ANY, required=False, description="stand-in port")
     namespace = {"INPUT_PORTS": inputs, "OUTPUT_PORTS": outputs, "__module__": __name__,
+                 "DECLARED_BY": declared_by,
                  "__doc__": f"Opaque stand-in for the unknown node {tag!r}."}
     return type(tag, (base,), namespace, register=False)
 
@@ -240,3 +244,53 @@ def stand_ins(
 def is_stand_in(cls: Any) -> bool:
     """Whether ``cls`` is one of :func:`stand_in_class`'s."""
     return isinstance(cls, type) and issubclass(cls, _StandIn)
+
+
+def declared_nodes(
+    models: Mapping[str, NodeModel], palette: Any, builtins: Iterable[str], *,
+    replace_clashes: bool, declared_by: str = "the file's <TreeNodesModel>",
+) -> tuple[dict[str, type], list[tuple[ET.Element | None, str, bool]]]:
+    """Groot2's reading of a ``<TreeNodesModel>``: every ``Action``/``Condition``/
+    ``Decorator``/``Control`` it declares that ``palette`` lacks is a node of the file, a
+    stand-in with the declared kind and ports (it ticks FAILURE). A declaration of a
+    registered leaf (not one of BT.CPP's ``builtins``, which no project re-registers) with a
+    port that leaf does not take names another project's node of the same ID (Nav2's
+    ``Wait``): with ``replace_clashes`` the declaration wins, else the clash is an error.
+
+    Returns (tag -> stand-in class, [(element, message, is_error)]): one warning naming the
+    declared stand-ins, and one message per clash."""
+    stand: dict[str, type] = {}
+    notes: list[tuple[ET.Element | None, str, bool]] = []
+    builtin = set(builtins)
+    for tag, model in sorted(models.items()):
+        if model.kind == "SubTree":
+            continue
+        if tag not in palette:
+            stand[tag] = stand_in_class(tag, [], [], model, declared_by)
+            continue
+        cls = palette[tag]
+        if tag in builtin or is_stand_in(cls):
+            continue
+        extra = sorted(set(model.ports) - set(palette.attributes(tag)))
+        if not extra:
+            continue
+        takes = ", ".join(palette.attributes(tag)) or "no ports"
+        clash = (f"{declared_by} declares {tag!r} with port(s) {', '.join(extra)} that this "
+                 f"project's registered {tag} ({cls.__module__}.{cls.__qualname__}, which takes "
+                 f"{takes}) does not take: another project's node of the same ID")
+        if replace_clashes:
+            stand[tag] = stand_in_class(tag, [], [], model, declared_by)
+            notes.append((model.elem, f"{clash}; checked as the declared node (a stand-in)",
+                          False))
+        else:
+            notes.append((model.elem, f"{clash}: --allow-unknown checks it as the declared "
+                                      "node, --plugin registers your own", True))
+    fresh = sorted(t for t in stand if t not in palette)
+    if fresh:
+        first = models[fresh[0]].elem
+        named = ", ".join(fresh[:12]) + (f" and {len(fresh) - 12} more" if len(fresh) > 12
+                                         else "")
+        notes.append((first, f"{len(fresh)} node(s) declared in {declared_by} are neither "
+                             f"built in nor registered ({named}): checked against their "
+                             "declarations as opaque stand-ins (they tick FAILURE)", False))
+    return stand, notes

@@ -376,6 +376,11 @@ class _Validator:
         self.models, problems = xml_forms.read_models(root)
         for elem, problem in problems:
             self.error(elem, problem)
+        declared, notes = xml_forms.declared_nodes(self.models, self.palette, BUILTIN_TAGS,
+                                                   replace_clashes=self.allow_unknown)
+        for elem, message, is_error in notes:
+            (self.error if is_error else self.warning)(elem if elem is not None else root, message)
+        self.palette = self.palette.with_nodes(declared)
         if self.allow_unknown:
             extra = xml_forms.stand_ins(root, self.palette, RESERVED_TAGS, self.models)
             self.palette = self.palette.with_nodes(extra)
@@ -537,7 +542,7 @@ class _Validator:
     def _check_palette_node(self, elem: ET.Element) -> None:
         tag = elem.tag
         cls = self.palette[tag]
-        if xml_forms.is_stand_in(cls) and tag not in self._warned:
+        if xml_forms.is_stand_in(cls) and not cls.DECLARED_BY and tag not in self._warned:
             self._warned.add(tag)
             self.warning(elem, f"unknown node {shown(tag)} (neither built in nor registered): "
                                "checked as an opaque stand-in")
@@ -554,6 +559,9 @@ class _Validator:
             if spec is None:
                 close = difflib.get_close_matches(attr, list(specs), n=3, cutoff=0.6)
                 takes = f"; it takes {', '.join(specs)}" if specs else "; it takes none"
+                if not close and tag not in BUILTIN_TAGS and not xml_forms.is_stand_in(cls):
+                    takes += (f" (another project's {tag}? --models FILE declares its nodes, "
+                              "--plugin registers them)")
                 self.error(elem, f"unknown attribute {shown(attr)} on {tag}{_did_you_mean(close)}"
                                  f"{takes}")
                 continue
@@ -700,7 +708,9 @@ def validate_tree(
 # --------------------------------------------------------------------------------------------
 
 
-SKIPPING_TAGS = frozenset(btcpp_palette()) - frozenset(CONTROL_NODES)
+BUILTIN_TAGS = frozenset(btcpp_palette()) | frozenset(CONTROL_NODES)
+"""BehaviorTree.CPP's built-in node IDs (Groot2 knows them; no project re-registers them)."""
+SKIPPING_TAGS = BUILTIN_TAGS - frozenset(CONTROL_NODES)
 """Tags whose nodes (or whose children) may end a tick SKIPPED: a tree using any of them, or
 a condition attribute, is built with the SKIPPED-aware Sequence/Fallback family."""
 

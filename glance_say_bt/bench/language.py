@@ -22,6 +22,13 @@ vocabulary; Whisper when its extra is installed, on the first two voices only, s
 duration) and the primitive accuracy of parsing what was heard (glances moved onto the
 recognised words' times). ``--quick``: about 40 text utterances and 8 renderings in one voice.
 
+Held-out set. A second set of commands and answers written apart from the phrase lists and
+from this first set, never tuned on (:mod:`~glance_say_bt.bench.language_heldout`, shipped as
+``bench/data/language_heldout.jsonl`` with its scene), is parsed the same way and reported
+beside the first: accuracy per set, a confusion table per primitive, the ambiguity flag's
+precision and recall, the yes / no / stop / negation accuracy, refusals of impossible
+targets and the put ↔ pour count. ``--quick`` runs about 60 of its records.
+
 Test-set format, one JSON object per line:
 
 =============  ==================================================================================
@@ -66,7 +73,7 @@ import time
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from rich.console import Console
@@ -93,9 +100,20 @@ from glance_say_bt.bench.language_data import (
     text_case,
     words_of,
 )
+from glance_say_bt.bench.language_heldout import (
+    HELDOUT_DATA,
+    HeldOutRecord,
+    evaluate_heldout,
+    heldout_scene_path,
+    load_heldout,
+    score_heldout,
+)
+from glance_say_bt.bench.language_heldout import counts as heldout_counts
+from glance_say_bt.bench.language_heldout import subset as heldout_subset
 from glance_say_bt.bench.language_report import (
     TARGETS,
     confusion_table,
+    heldout_mistakes,
     plot,
     print_mistakes,
     speech_table,
@@ -126,6 +144,7 @@ from glance_say_bt.bench.language_text import (
     prediction_of,
     primitive_right,
     score,
+    tally,
     wrong_fields,
 )
 from glance_say_bt.harness.results import machine_info, write_json
@@ -139,6 +158,7 @@ if TYPE_CHECKING:
 DEFAULT_OUT = Path("results")
 
 QUICK_TEXT, QUICK_SPEECH = 40, 8  # utterances in --quick
+QUICK_HELDOUT = 60  # held-out records in --quick
 COLD_PARSE_TEXT = "pour the cup into the bowl"  # what the cold-start parse is timed on
 
 
@@ -213,10 +233,15 @@ def run(
     recognizers: Sequence[str] = RECOGNIZERS,
     scene_path: Path | None = None,
     parser: tuple[ParseFn, float, str] | None = None,
+    heldout: Path | Literal["auto"] | None = "auto",
+    registry: PrimitiveRegistry | None = None,
 ) -> dict[str, Any]:
     """The whole benchmark: print its tables, write ``out/language.json`` and the PNGs
     (``out`` None: nothing written). ``parser``: (parse function, load seconds, name) in
-    place of the embedding matcher (tests)."""
+    place of the embedding matcher (tests). ``heldout``: the held-out set's file, None to
+    skip it; ``"auto"``: the packaged one, unless ``parser`` is given (a test's parser
+    answers for its own records only). ``registry``: the primitives understood (default:
+    :func:`default_registry`; ``bench language --plugin`` adds a designer's)."""
     for name in recognizers:
         if name not in RECOGNIZERS:
             raise ValueError(f"unknown recogniser {name!r}; known: {list(RECOGNIZERS)}")
@@ -226,9 +251,13 @@ def run(
         raise FileNotFoundError(f"no language test set at {data} (pass --data FILE)")
     wall0 = time.perf_counter()
     scene = load_scene(scene_file)
-    registry = default_registry()
+    registry = registry if registry is not None else default_registry()
     records = load_records(data, scene, registry)
     text_records = _subset(records, QUICK_TEXT) if quick else records
+    if heldout == "auto":
+        heldout = HELDOUT_DATA if parser is None else None
+    # checked before the model loads: a bad file fails at once
+    second = _load_heldout_set(Path(heldout), registry) if heldout is not None else None
     if parser is None:
         parse, load_s, matcher_name, started = _load_parser(registry)
     else:  # a parser passed in (tests) has no sentence model to time
@@ -256,18 +285,9 @@ def run(
         **score(text_records, preds, unseen=unseen),
         "predictions": [asdict(p) for p in preds],
     }
-    # the matcher's phrasings and thresholds were tuned on the odd-numbered records only;
-    # the even-numbered half is scored apart as the held-out figure
-    held = [(r, p) for r, p in zip(text_records, preds, strict=True) if is_held_out(r.id)]
-    if held:
-        hs = score([r for r, _ in held], [p for _, p in held])
-        result["held_out"] = {
-            "rule": "records whose id ends in an even number (never used for tuning)",
-            "n": len(held),
-            "primitive_accuracy": hs["primitive_accuracy"]["overall"],
-            "put_pour_confusions": hs["put_pour_confusions"]["count"],
-            "ambiguity": hs["ambiguity"],
-        }
+    result.update(_first_set_extras(text_records, preds))
+    if second is not None:
+        result["heldout_set"] = _run_heldout(*second, parse, quick)
     if speech:
         spoken = [r for r in records if r.speech]
         spoken = _subset(spoken, QUICK_SPEECH) if quick else spoken
@@ -287,6 +307,7 @@ def run(
     for t in tables(result):
         t.render(console)
     print_mistakes(result, console)
+    heldout_mistakes(result, console)
     met = result["targets_met"]
     console.print("targets: " + ", ".join(
         f"{k} {'[green]met[/]' if v else ('[red]missed[/]' if v is False else 'n/a')}"
@@ -297,6 +318,54 @@ def run(
         pngs = plot(result, Path(out))
         console.print(f"wrote {json_path} and {', '.join(str(p) for p in pngs)}")
     return result
+
+
+def _first_set_extras(records: Sequence[Record], preds: Sequence[Prediction]
+                      ) -> dict[str, Any]:
+    """The first set's even-id half scored apart, and its yes / no / stop accuracy."""
+    out: dict[str, Any] = {}
+    # the matcher's phrasings and thresholds were tuned on the odd-numbered records only;
+    # the even-numbered half is scored apart as the held-out figure
+    held = [(r, p) for r, p in zip(records, preds, strict=True) if is_held_out(r.id)]
+    if held:
+        hs = score([r for r, _ in held], [p for _, p in held])
+        out["held_out"] = {
+            "rule": "records whose id ends in an even number (never used for tuning)",
+            "n": len(held),
+            "primitive_accuracy": hs["primitive_accuracy"]["overall"],
+            "put_pour_confusions": hs["put_pour_confusions"]["count"],
+            "ambiguity": hs["ambiguity"],
+        }
+    answers = [(r, p) for r, p in zip(records, preds, strict=True)
+               if r.kind in ("yes", "no", "stop")]
+    out["answers"] = tally(sum(r.kind == p.kind for r, p in answers), len(answers))
+    return out
+
+
+def _load_heldout_set(path: Path, registry: PrimitiveRegistry
+                      ) -> tuple[Path, Path, SceneGraph, list[HeldOutRecord]]:
+    """The held-out file, its scene's file, the scene and the checked records."""
+    scene_file = heldout_scene_path(path)
+    if not scene_file.is_file():
+        raise FileNotFoundError(f"{path}: its header names the scene {scene_file.name!r}, "
+                                f"which is not beside it")
+    scene = load_scene(scene_file)
+    return path, scene_file, scene, load_heldout(path, scene, registry)
+
+
+def _run_heldout(path: Path, scene_file: Path, scene: SceneGraph,
+                 records: list[HeldOutRecord], parse: ParseFn, quick: bool) -> dict[str, Any]:
+    """Parse and score the held-out set (never tuned on) with the same parse."""
+    run_on = heldout_subset(records, QUICK_HELDOUT) if quick else records
+    parses = evaluate_heldout(run_on, scene, parse)
+    return {
+        "data": str(path), "scene": str(scene_file), "never_tuned": True,
+        "records": len(records), "records_run": len(run_on),
+        "counts": heldout_counts(records),
+        "latency_ms": latency_stats([p.latency_ms for p in parses]),
+        **score_heldout(run_on, parses),
+        "predictions": [asdict(p) for p in parses],
+    }
 
 
 def _torch_threads() -> dict[str, int]:
@@ -339,6 +408,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the scene the test set refers to, as parse --scene takes it: a "
                         "packaged sim scene, a scene file, or a scene-graph JSON file "
                         "(default: language_scene.json beside --data)")
+    parser.add_argument("--heldout", type=Path, default=HELDOUT_DATA, metavar="FILE",
+                        help="the held-out JSON-lines set reported beside the first (default: "
+                        "the packaged bench/data/language_heldout.jsonl)")
+    parser.add_argument("--no-heldout", action="store_true",
+                        help="skip the held-out set")
     parser.add_argument("--no-speech", action="store_true",
                         help="text part only (no espeak-ng rendering, no recognisers)")
     parser.add_argument("--recognizers", type=_names, default=list(RECOGNIZERS),
@@ -350,8 +424,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace, console: Console) -> int:
     """``glance-say bench language``: run, print, write; 0 when it ran (targets are
     reported, not enforced)."""
+    if not args.no_heldout and not Path(args.heldout).is_file():
+        raise ValueError(f"--heldout {args.heldout}: no such file")
     run(quick=args.quick, out=args.out, data=args.data, speech=not args.no_speech,
-        console=console, recognizers=args.recognizers, scene_path=args.scene)
+        console=console, recognizers=args.recognizers, scene_path=args.scene,
+        heldout=None if args.no_heldout else args.heldout,
+        registry=getattr(args, "registry", None))
     return 0
 
 
@@ -364,6 +442,7 @@ __all__ = [
     "KINDS",
     "OUTCOMES",
     "PRIMITIVES",
+    "QUICK_HELDOUT",
     "QUICK_SPEECH",
     "QUICK_TEXT",
     "RECOGNIZERS",

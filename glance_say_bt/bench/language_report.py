@@ -25,6 +25,11 @@ TARGETS: dict[str, float] = {
     # issue 23: the sentence model (weights + phrasings) loads in 1.5 s on 2 cores, and
     # `glance-say parse "pour the cup into the bowl"` returns in 2.5 s from a cold start
     "model_load_s": 1.5, "cold_parse_s": 2.5,
+    # issue 23 "done when", on commands written apart from the project (the held-out set):
+    # >= 92 % of unambiguous commands right, no put/pour confusion, >= 95 % of the
+    # yes/no/stop/negations right, the ambiguous ones still asked about
+    "heldout_primitive_accuracy": 0.92, "heldout_put_pour_confusions": 0,
+    "heldout_answers": 0.95, "heldout_ambiguous_recall": 0.9,
 }
 
 def targets_met(result: Mapping[str, Any]) -> dict[str, bool | None]:
@@ -41,6 +46,25 @@ def targets_met(result: Mapping[str, Any]) -> dict[str, bool | None]:
         "latency_p95_ms": None if p95 is None else p95 <= TARGETS["latency_p95_ms"],
         "pocketsphinx_rtf": None if rtf is None else rtf <= TARGETS["pocketsphinx_rtf"],
         **_startup_met(result),
+        **_heldout_met(result),
+    }
+
+
+def _heldout_met(result: Mapping[str, Any]) -> dict[str, bool | None]:
+    ho = result.get("heldout_set")
+    if not ho:
+        return {k: None for k in ("heldout_primitive_accuracy", "heldout_put_pour_confusions",
+                                  "heldout_answers", "heldout_ambiguous_recall")}
+    acc, ans = ho["primitive_accuracy"]["accuracy"], ho["answers"]["accuracy"]
+    recall = ho["ambiguity"]["recall"]
+    return {
+        "heldout_primitive_accuracy":
+            None if acc is None else acc >= TARGETS["heldout_primitive_accuracy"],
+        "heldout_put_pour_confusions":
+            ho["put_pour_confusions"]["count"] <= TARGETS["heldout_put_pour_confusions"],
+        "heldout_answers": None if ans is None else ans >= TARGETS["heldout_answers"],
+        "heldout_ambiguous_recall":
+            None if recall is None else recall >= TARGETS["heldout_ambiguous_recall"],
     }
 
 
@@ -118,6 +142,8 @@ def tables(result: Mapping[str, Any]) -> list[ResultTable]:
     else:
         t.add("model load (s)", _f(result["model_load_s"], 2), "—", "")
     out = [t, confusion_table(result)]
+    if result.get("heldout_set"):
+        out += [sets_table(result), heldout_confusion_table(result["heldout_set"])]
     sp = result.get("speech") or {}
     if sp.get("recognizers") or not sp.get("available", True):
         out.append(speech_table(sp))
@@ -141,6 +167,84 @@ def confusion_table(result: Mapping[str, Any]) -> ResultTable:
             cells.append(("." if v == 0 else str(v)) + ("*" if star else ""))
         t.add(labels[i], *cells)
     return t
+
+
+def sets_table(result: Mapping[str, Any]) -> ResultTable:
+    """The first set beside the held-out one, figure by figure."""
+    ho = result["heldout_set"]
+    t = ResultTable(
+        title=f"Two test sets: the first ({result['records_run']} run) beside the held-out "
+        f"one ({ho['records_run']} run; written apart from the phrase list, never tuned on)",
+        columns=["figure", "first set", "held-out set", "target (held-out)"],
+        caption="unambiguous = a primitive row; answers = yes / no / stop (held-out: and "
+        "negations: a no or a cancel); refused = not acted on (no clean command)",
+    )
+    pa, hpa = result["primitive_accuracy"], ho["primitive_accuracy"]
+    t.add("primitive accuracy, unambiguous commands", _acc(pa["overall"]), _acc(hpa),
+          f">= {TARGETS['heldout_primitive_accuracy']:.2f}")
+    for name, c in ho["per_label"].items():
+        first = pa["per_primitive"].get(name)
+        if c["n"] and first is not None:
+            t.add(f"  {name}", _acc(first) if first["n"] else "—", _acc(c), "")
+    pp, hpp = result["put_pour_confusions"], ho["put_pour_confusions"]
+    t.add("put ↔ pour confusions (put as pour / pour as put)",
+          f"{pp['count']} ({len(pp['put_as_pour'])} / {len(pp['pour_as_put'])})",
+          f"{hpp['count']} ({len(hpp['put_as_pour'])} / {len(hpp['pour_as_put'])})",
+          f"{TARGETS['heldout_put_pour_confusions']:g}")
+    amb, hamb = result["ambiguity"], ho["ambiguity"]
+    t.add("ambiguity flag precision", _f(amb["precision"]), _f(hamb["precision"]), "")
+    t.add("ambiguity flag recall", f"{_f(amb['recall'])} ({amb['tp']}/{amb['tp'] + amb['fn']})",
+          f"{_f(hamb['recall'])} ({hamb['tp']}/{hamb['tp'] + hamb['fn']})",
+          f">= {TARGETS['heldout_ambiguous_recall']:.2f}")
+    ans = result.get("answers")
+    t.add("answers: yes / no / stop (/ negation)", _acc(ans) if ans else "—",
+          _acc(ho["answers"]), f">= {TARGETS['heldout_answers']:.2f}")
+    for name in ("yes", "no", "stop", "negation"):
+        c = ho["per_label"].get(name)
+        if c and c["n"]:
+            t.add(f"  {name}", "", _acc(c), "")
+    ref = ho["refusals"]
+    t.add(f"impossible targets refused (stated as a refusal: {ref['refusal_stated']})", "—",
+          _acc(ref), "")
+    t.add("argument accuracy (right primitive, every object right)",
+          _acc(result["argument_accuracy"]), _acc(ho["argument_accuracy"]), "")
+    return t
+
+
+def heldout_confusion_table(ho: Mapping[str, Any]) -> ResultTable:
+    """Rows: the held-out label; columns: the parse's outcome (only those that occur)."""
+    conf = ho["confusion"]
+    rows, cols = conf["labels"], conf["columns"]
+    m = np.asarray(conf["matrix"], dtype=int)
+    keep_r = [i for i in range(len(rows)) if m[i].sum()]
+    keep_c = [j for j in range(len(cols)) if m[:, j].sum()]
+    t = ResultTable(
+        title="Held-out confusion (rows: expected label, columns: parsed outcome; put ↔ pour "
+        "marked *)",
+        columns=["expected", *(ABBREV.get(cols[j], cols[j]) for j in keep_c), "right"],
+    )
+    for i in keep_r:
+        cells = []
+        for j in keep_c:
+            v = int(m[i, j])
+            star = v and {rows[i], cols[j]} == {"put", "pour"}
+            cells.append(("." if v == 0 else str(v)) + ("*" if star else ""))
+        t.add(rows[i], *cells, _acc(ho["per_label"][rows[i]]))
+    return t
+
+
+def heldout_mistakes(result: Mapping[str, Any], console: Console, limit: int = 40) -> None:
+    """Each held-out record parsed wrong: the words, the label, the outcome."""
+    ho = result.get("heldout_set")
+    if not ho:
+        return
+    wrong = ho["mistakes"]
+    console.print(f"{len(wrong)} held-out utterances parsed wrong (first "
+                  f"{min(limit, len(wrong))}; all in the JSON):", markup=False)
+    for m in wrong[:limit]:
+        console.print(f"  {m['id']} {m['text']!r}: expected {m['label']}, got {m['got']}"
+                      f"{' (acted)' if m['acts'] else ''} q={m['question']!r}",
+                      markup=False, highlight=False)
 
 
 def speech_table(sp: Mapping[str, Any]) -> ResultTable:
@@ -236,4 +340,35 @@ def plot(result: Mapping[str, Any], out_dir: Path) -> list[Path]:
     ax.legend(fontsize=8)
     ax.set_title("Command understanding latency", fontsize=9)
     paths.append(save_figure(fig, out_dir / "language_latency.png"))
+    if result.get("heldout_set"):
+        paths.append(_plot_heldout(result["heldout_set"], out_dir))
     return paths
+
+
+def _plot_heldout(ho: Mapping[str, Any], out_dir: Path) -> Path:
+    """The held-out confusion table as a heatmap (rows: label, columns: outcome)."""
+    import matplotlib.pyplot as plt
+
+    conf = ho["confusion"]
+    rows, cols = conf["labels"], conf["columns"]
+    m = np.asarray(conf["matrix"], dtype=float)
+    norm = m / np.maximum(m.sum(axis=1, keepdims=True), 1.0)
+    fig, ax = plt.subplots(figsize=(9.0, 7.0))
+    im = ax.imshow(norm, cmap="Greens", vmin=0.0, vmax=1.0)
+    for i in range(len(rows)):
+        for j in range(len(cols)):
+            if m[i, j]:
+                pp = {rows[i], cols[j]} == {"put", "pour"}
+                ax.text(j, i, f"{int(m[i, j])}", ha="center", va="center", fontsize=8,
+                        color="red" if pp else ("white" if norm[i, j] > 0.5 else "black"),
+                        fontweight="bold" if pp else "normal")
+    ax.set_xticks(range(len(cols)), cols, rotation=45, ha="right")
+    ax.set_yticks(range(len(rows)), rows)
+    ax.set_xlabel("parsed outcome")
+    ax.set_ylabel("expected label")
+    acc = ho["primitive_accuracy"]["accuracy"]
+    ax.set_title(f"Held-out set (never tuned on, {ho['records_run']} utterances): primitive "
+                 f"accuracy {_f(acc)}, answers {_f(ho['answers']['accuracy'])}, put ↔ pour "
+                 f"{ho['put_pour_confusions']['count']}", fontsize=9)
+    fig.colorbar(im, ax=ax, fraction=0.046, label="share of the row")
+    return save_figure(fig, out_dir / "language_heldout_confusion.png")

@@ -23,6 +23,7 @@ from glance_say_bt.cli.common import (
     check_output_dir,
     check_output_file,
 )
+from glance_say_bt.cli.plugins import add_plugin_option, plugin_registry
 
 #: the scenario that plays the intent benchmark's trace instead of a scenario of
 #: :data:`glance_say_bt.harness.scenarios.SCENARIOS`
@@ -140,6 +141,7 @@ def _add_demo(sub: Any) -> None:
         metavar="FILE",
         help=f"run log (default {DEFAULT_OUT}/demo.jsonl); see 'glance-say replay'",
     )
+    add_plugin_option(demo)
     demo.set_defaults(handler=cmd_demo)
 
 
@@ -180,6 +182,8 @@ def _check_demo(args: argparse.Namespace) -> None:
 
 def cmd_demo(args: argparse.Namespace, console: Console) -> int:
     _check_demo(args)
+    # the plugins' primitives join the tree's registry (their leaves, the ports registry)
+    registry = plugin_registry(getattr(args, "plugin", ()))
     intent = getattr(args, "intent", None)
     pace = None if args.fast else time.sleep
     if args.scenario == GAZE_SCENARIO:
@@ -200,6 +204,7 @@ def cmd_demo(args: argparse.Namespace, console: Console) -> int:
             pace=time.sleep,
             log_path=args.log,
             intent=intent,
+            registry=registry,
         )
         return 0 if ok else 1
     config = DemoConfig(
@@ -214,6 +219,7 @@ def cmd_demo(args: argparse.Namespace, console: Console) -> int:
         camera=args.camera,
         voice=args.voice,
         perception=args.perception,
+        registry=registry,
     )
     result = run_demo(args.scenario, config, console=console, pace=pace)
     return 0 if result.ok else 1

@@ -111,7 +111,13 @@ def _line(record: dict[str, Any]) -> str:
     if record.get("ambiguous"):
         what = "ambiguous: " + " or ".join(record.get("candidates", []))
     args = ", ".join(f"{k}={v}" for k, v in record["args"].items())
+    if record.get("negated"):
+        what = f"no (refuses {record['negated']})"
+    elif record.get("cancel"):
+        what = "no (cancel)"
     ask = f"  -> asks: {record['question']}" if record.get("question") else ""
+    if record.get("refused"):
+        ask = f"  -> refused: {record['question']}"
     return f"{record['text']!r}: {what}({args}) score {record['score']:.2f}{ask}"
 
 

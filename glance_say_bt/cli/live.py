@@ -12,6 +12,7 @@ from rich.markup import escape
 
 from glance_say_bt.cli.common import DEFAULT_OUT, check_float, check_int, check_output_file
 from glance_say_bt.cli.demo import add_intent_option
+from glance_say_bt.cli.plugins import add_plugin_option, plugin_registry
 
 
 def add_parsers(sub: Any) -> None:
@@ -37,9 +38,9 @@ def add_parsers(sub: Any) -> None:
         "(glance-say replay / report read it). The JSON window for tools: GET /state, POST "
         "/gaze, /say, /audio (a WAV), /stop. Ctrl-C stops the arm and ends the session.",
     )
-    live.add_argument("--world", choices=WORLDS, default="sim",
+    live.add_argument("--world", choices=WORLDS, default=None,
                       help="sim: the MuJoCo twin (default); kinematic: the ideal arm, no "
-                      "camera images")
+                      "camera images (the default with a real --robot or --camera)")
     live.add_argument("--scene", default=None, metavar="NAME|FILE",
                       help="sim: a packaged scene name or a scene file (default: demo); "
                       "kinematic: standard, cup_under_box (default), cup_in_bowl, "
@@ -70,16 +71,21 @@ def add_parsers(sub: Any) -> None:
                       "scaled into the ego image (docs/live.md)")
     live.add_argument("--gaze-speed", type=float, default=1.0, metavar="X",
                       help="play a recorded gaze X times real time (default 1)")
-    live.add_argument("--robot", default="world", metavar="world|franky:HOST|franky-dry-run",
-                      help="the arm: the world's own (default), a Franka Panda through franky "
-                      "(the franka extra; needs --world kinematic), or franky's motions only "
-                      "logged (franky-dry-run). Real hardware: read docs/hardware.md first")
-    live.add_argument("--camera", default="world", metavar="world|realsense[:SERIAL]",
-                      help="the robot view: the world's (default) or a RealSense (the "
-                      "realsense extra; needs --world kinematic); losing it stops the arm")
+    live.add_argument("--robot", default=None,
+                      metavar="sim|kinematic|franky:HOST|franky-dry-run",
+                      help="the arm: the world's own (default; sim or kinematic also picks "
+                      "that world, world says the world's own either way), a Franka Panda "
+                      "through franky (the franka extra; the kinematic world), or franky's "
+                      "motions only logged (franky-dry-run). Real hardware: read "
+                      "docs/hardware.md first")
+    live.add_argument("--camera", default=None, metavar="sim|realsense[:SERIAL]",
+                      help="the robot view: the world's (default; also written sim or world) "
+                      "or a RealSense (the realsense extra; the kinematic world); losing it "
+                      "stops the arm")
     add_intent_option(live)
     live.add_argument("--log", type=Path, default=DEFAULT_OUT / "live.jsonl", metavar="FILE",
                       help="the run log (default results/live.jsonl)")
+    add_plugin_option(live)
     live.set_defaults(handler=cmd_live)
 
 
@@ -87,16 +93,20 @@ def cmd_live(args: argparse.Namespace, console: Console) -> int:
     from glance_say_bt.intent.choice import DEFAULT_INTENT
     from glance_say_bt.live.config import LiveConfig
     from glance_say_bt.live.run import run_live
+    from glance_say_bt.live.specs import resolve_world
 
     log_path: Path = check_output_file(args.log, "--log")
     check_int(args.port, "--port", minimum=0, maximum=65535)
     check_float(args.gaze_speed, "--gaze-speed", minimum=0.0, inclusive=False)
+    # ValueError naming a clash of --world/--robot/--camera: said, exit 2
+    world, robot, camera = resolve_world(args.world, args.robot, args.camera)
     log_path.parent.mkdir(parents=True, exist_ok=True)
-    config = LiveConfig(world=args.world, scene=args.scene, perception=args.perception,
+    config = LiveConfig(world=world, scene=args.scene, perception=args.perception,
                         robot_camera=args.robot_camera, matcher=args.matcher,
                         log_path=log_path, speak=args.speak, gaze=args.gaze,
-                        gaze_speed=args.gaze_speed, robot=args.robot, camera=args.camera,
-                        intent=getattr(args, "intent", None) or DEFAULT_INTENT)
+                        gaze_speed=args.gaze_speed, robot=robot, camera=camera,
+                        intent=getattr(args, "intent", None) or DEFAULT_INTENT,
+                        registry=plugin_registry(getattr(args, "plugin", ())))
     try:
         return run_live(config, host=args.host, port=args.port, open_browser=args.open,
                         say=lambda text: console.print(escape(text)))

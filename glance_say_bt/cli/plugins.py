@@ -5,7 +5,8 @@ A plugin is a Python module (or a ``module:function``). Importing it registers i
 node palette reads); its ``register(registry)`` function, when it has one, adds primitives
 to the :class:`~glance_say_bt.registry.PrimitiveRegistry` the command uses. Plugins come
 from two places, both used by every command that reads the registry (``primitives``,
-``parse``, ``listen``, ``tree validate|render|export``):
+``parse``, ``listen``, ``tree validate|render|export``, ``demo``, ``live``, ``bench
+language``):
 
 * the entry-point group :data:`ENTRY_POINT_GROUP` of every installed distribution, e.g. in
   the designer's ``pyproject.toml``::
@@ -14,6 +15,11 @@ from two places, both used by every command that reads the registry (``primitive
       my_tasks = "my_tasks.glance"          # or "my_tasks.glance:register"
 
 * ``--plugin MODULE`` (repeatable), for a module on ``sys.path`` that is not installed.
+
+What a plugin names wins over this project's own: its leaf ``Wait`` is the ``Wait`` of the
+palette (:func:`plugin_palette`), as registering one's own nodes in BT.CPP's factory is how
+its user says what a tree's IDs mean. The tree commands' ``--models FILE`` does the same
+from a ``<TreeNodesModel>`` file (another project's declarations, e.g. Nav2's).
 
 A plugin that cannot be imported, or whose ``register`` raises, is a ``ValueError`` naming
 it (the CLI prints it and exits 2).
@@ -26,7 +32,8 @@ import importlib
 import importlib.metadata
 import types
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -40,19 +47,33 @@ _LOADED: dict[str, Plugin] = {}
 
 @dataclass(frozen=True)
 class Plugin:
-    """A loaded plugin: where it came from and its ``register(registry)``, if any."""
+    """A loaded plugin: where it came from, its ``register(registry)``, if any, and the
+    leaves its module registered (tag -> class)."""
 
     name: str
     origin: str  # "entry point <dist>" or "--plugin"
     register: Callable[[Any], None] | None
+    leaves: dict[str, type] = field(default_factory=dict)
+
+
+def _leaves_of(module_name: str) -> dict[str, type]:
+    """The ports registry's classes defined in ``module_name`` or below it: a plugin's own
+    leaves, found whatever was imported first (py_trees' registry is process-wide and its
+    last registration of a tag wins, so it alone cannot say whose ``Wait`` a tag is)."""
+    from py_trees.ports import get_ports_registry
+
+    return {tag: cls for tag, cls in get_ports_registry().items()
+            if cls.__module__ == module_name or cls.__module__.startswith(module_name + ".")}
 
 
 def _resolve(obj: Any, name: str, origin: str) -> Plugin:
+    module_name = name.partition(":")[0]
     if isinstance(obj, types.ModuleType):
         register = getattr(obj, "register", None)
-        return Plugin(name, origin, register if callable(register) else None)
+        return Plugin(name, origin, register if callable(register) else None,
+                      _leaves_of(obj.__name__))
     if callable(obj):
-        return Plugin(name, origin, obj)
+        return Plugin(name, origin, obj, _leaves_of(module_name))
     raise ValueError(f"plugin {name!r} ({origin}) is neither a module nor a callable: {obj!r}")
 
 
@@ -117,15 +138,51 @@ def plugin_registry(modules: Iterable[str] = ()) -> PrimitiveRegistry:
     return apply_plugins(builtin_registry(), load_plugins(modules))
 
 
-def plugin_palette(modules: Iterable[str] = (), *, builtins_only: bool = False) -> NodePalette:
-    """The node palette once the plugins are imported (their leaves registered); with
-    ``builtins_only``, BT.CPP's built-in nodes only (no registered leaves)."""
-    from glance_say_bt.trees.xml_loader import NodePalette, default_palette
+def plugin_palette(modules: Iterable[str] = (), *, builtins_only: bool = False,
+                   models: Iterable[str | Path] = (),
+                   base: Callable[[], NodePalette] | None = None,
+                   notes: list[str] | None = None) -> NodePalette:
+    """The node palette once the plugins are imported: ``base()`` (default: this package's
+    :func:`~glance_say_bt.trees.xml_loader.default_palette`; with ``builtins_only``,
+    BehaviorTree.CPP's built-in nodes only, none of this project's leaves), then every
+    plugin's leaves, then the nodes the ``models`` files declare
+    (:func:`~glance_say_bt.trees.xml_models.read_model_file`). What the designer names wins:
+    a plugin's or a models file's ``Wait`` replaces this project's ``Wait``, as registering
+    one's own nodes in BT.CPP's factory does; ``notes`` gets what the CLI should warn about
+    (a models file's declarations of built-ins, left out). Raises ``ValueError`` for a bad
+    models file."""
+    from glance_say_bt.trees.xml_loader import BUILTIN_TAGS, NodePalette, default_palette
+    from glance_say_bt.trees.xml_models import read_model_file
 
-    load_plugins(modules)
+    plugins = load_plugins(modules)
     if builtins_only:
-        return NodePalette.from_registry(include_registry=False)
-    return default_palette()
+        palette = NodePalette.from_registry(include_registry=False)
+    else:
+        palette = base() if base is not None else default_palette()
+    extra: dict[str, type] = {}
+    for plugin in plugins:
+        extra.update(plugin.leaves)
+    for path in models:
+        try:
+            declared, kept = read_model_file(path, BUILTIN_TAGS)
+        except OSError as exc:
+            raise ValueError(f"--models {path}: cannot read it: {exc}") from None
+        except ValueError as exc:
+            raise ValueError(f"--models {exc}") from None
+        extra.update(declared)
+        if notes is not None:
+            notes.extend(kept)
+    return palette.with_nodes(extra) if extra else palette
+
+
+def add_models_option(parser: argparse.ArgumentParser) -> None:
+    """``--models FILE`` (repeatable) on a tree command: another project's node models."""
+    parser.add_argument(
+        "--models", action="append", default=[], metavar="FILE", type=Path,
+        help="a <TreeNodesModel> file (Groot2's, or e.g. Nav2's nav2_tree_nodes.xml): its "
+        "nodes are checked as declared (opaque stand-ins that tick FAILURE) and replace "
+        "this project's leaves of the same IDs; BehaviorTree.CPP's built-ins stay",
+    )
 
 
 def add_plugin_option(parser: argparse.ArgumentParser) -> None:

@@ -24,6 +24,7 @@ from rich.text import Text
 from glance_say_bt.cli.common import check_output_file, print_verbatim
 from glance_say_bt.cli.plugins import (
     ENTRY_POINT_GROUP,
+    add_models_option,
     add_plugin_option,
     apply_plugins,
     load_plugins,
@@ -265,23 +266,25 @@ def _handle_primitives(
     return cmd_primitives(registry, console)
 
 
-def _palette(args: argparse.Namespace, palette_factory: PaletteFactory | None) -> NodePalette:
-    """The palette a tree command checks against: the injected one, else the default one
-    after the plugins (``--plugin`` and the entry points) are imported."""
-    from glance_say_bt.trees.xml_loader import NodePalette
-
-    if palette_factory is not None:
-        load_plugins(args.plugin)
-        if getattr(args, "builtins_only", False):
-            return NodePalette.from_registry(include_registry=False)
-        return palette_factory()
-    return plugin_palette(args.plugin, builtins_only=getattr(args, "builtins_only", False))
+def _palette(args: argparse.Namespace, palette_factory: PaletteFactory | None,
+             console: Console | None = None) -> NodePalette:
+    """The palette a tree command checks against: the injected one (else the default one)
+    after the plugins (``--plugin`` and the entry points) are imported, their leaves and the
+    ``--models`` files' nodes on top (:func:`~glance_say_bt.cli.plugins.plugin_palette`)."""
+    notes: list[str] = []
+    palette = plugin_palette(args.plugin, builtins_only=getattr(args, "builtins_only", False),
+                             models=getattr(args, "models", ()), base=palette_factory,
+                             notes=notes)
+    for note in notes:
+        if console is not None:
+            print_verbatim(console, f"warning: {note}", style="yellow")
+    return palette
 
 
 def _handle_validate(
     args: argparse.Namespace, console: Console, *, palette_factory: PaletteFactory | None
 ) -> int:
-    return cmd_tree_validate(args.files, console, palette=_palette(args, palette_factory),
+    return cmd_tree_validate(args.files, console, palette=_palette(args, palette_factory, console),
                              main_tree_id=args.main_tree, allow_unknown=args.allow_unknown)
 
 
@@ -292,6 +295,7 @@ def _handle_render(
     root_builder: RootBuilder | None,
     palette_factory: PaletteFactory | None,
 ) -> int:
+    palette = _palette(args, palette_factory, console)  # a bad --plugin/--models: exit 2
     if args.root:
         if root_builder is None:
             print_verbatim(console, "--root: no built-in root tree is wired in", style="bold red")
@@ -302,7 +306,7 @@ def _handle_render(
     # built only to be drawn: Sleep, Timeout and Delay need a clock to be built, a still one
     drawing = SimpleNamespace(clock=FakeClock())
     return cmd_tree_render(args.file, None, args.out, console,
-                           palette=_palette(args, palette_factory), ctx=drawing,  # type: ignore[arg-type]
+                           palette=palette, ctx=drawing,  # type: ignore[arg-type]
                            main_tree_id=args.main_tree, allow_unknown=args.allow_unknown)
 
 
@@ -313,7 +317,7 @@ def _handle_export(
     root_builder: RootBuilder | None,
     palette_factory: PaletteFactory | None,
 ) -> int:
-    palette = _palette(args, palette_factory)
+    palette = _palette(args, palette_factory, console)
     if args.root:
         if root_builder is None:
             print_verbatim(console, "--root: no built-in root tree is wired in", style="bold red")
@@ -357,10 +361,11 @@ def _add_tree_options(parser: argparse.ArgumentParser, *, unknown: bool = True) 
         )
         parser.add_argument(
             "--builtins-only", action="store_true",
-            help="check against BehaviorTree.CPP's built-in nodes only, not this project's "
-            "registered leaves (whose names may clash with another project's)",
+            help="check against BehaviorTree.CPP's built-in nodes (and the plugins' and "
+            "--models' nodes) only, not this project's registered leaves",
         )
     add_plugin_option(parser)
+    add_models_option(parser)
 
 
 def add_tree_subcommands(

@@ -37,7 +37,7 @@ import json
 import logging
 import math
 import threading
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -56,6 +56,7 @@ from glance_say_bt.devices.aria_calibration import (
     require_projectaria_tools,
     rgb_camera_from_device,
 )
+from glance_say_bt.devices.aria_trajectory import HeadTrajectory, find_trajectory, reproject_cpf
 from glance_say_bt.sim.aria import load_eye_gaze_csv
 
 log = logging.getLogger(__name__)
@@ -108,14 +109,20 @@ class GazeTrack:
     meta: dict[str, Any] = field(default_factory=dict)
     reordered: int = 0
     duplicates: int = 0
+    points_cpf_m: np.ndarray | None = None
+    """``(N, 3)``: each sample's gaze point (the ray at its depth) in the CPF at its own
+    time, NaN for a dropout; kept so a replay can reproject it with the head pose
+    (:mod:`glance_say_bt.devices.aria_trajectory`). ``None``: not known (an old file)."""
 
     def __post_init__(self) -> None:
         n = len(self.t_s)
         if n == 0:
             raise ValueError(f"{self.meta.get('source', 'gaze track')}: no samples")
-        if self.xy_px.shape != (n, 2) or self.status.shape != (n,):
+        if self.xy_px.shape != (n, 2) or self.status.shape != (n,) or (
+                self.points_cpf_m is not None and self.points_cpf_m.shape != (n, 3)):
             raise ValueError(f"gaze track shapes differ: t {self.t_s.shape}, xy "
-                             f"{self.xy_px.shape}, status {self.status.shape}")
+                             f"{self.xy_px.shape}, status {self.status.shape}, points "
+                             f"{None if self.points_cpf_m is None else self.points_cpf_m.shape}")
         if np.any(np.diff(self.t_s) <= 0):
             raise ValueError("gaze track times must increase; build it with ordered_track()")
 
@@ -154,7 +161,8 @@ class GazeTrack:
 
 
 def ordered_track(t_s: np.ndarray, xy_px: np.ndarray, status: np.ndarray,
-                  image_size_px: tuple[int, int], meta: dict[str, Any]) -> GazeTrack:
+                  image_size_px: tuple[int, int], meta: dict[str, Any], *,
+                  points_cpf_m: np.ndarray | None = None) -> GazeTrack:
     """A :class:`GazeTrack` from rows in any order: sorted by time (stable), repeated
     timestamps keep their first row; both counted and logged as a warning."""
     t = np.asarray(t_s, dtype=float)
@@ -178,7 +186,9 @@ def ordered_track(t_s: np.ndarray, xy_px: np.ndarray, status: np.ndarray,
     if duplicates:
         log.warning("%s: %d repeated timestamps; kept the first sample of each", name,
                     duplicates)
-    return GazeTrack(t[keep], xy[keep], st[keep], image_size_px, meta, reordered, duplicates)
+    points = None if points_cpf_m is None else np.asarray(points_cpf_m, dtype=float)[order][keep]
+    return GazeTrack(t[keep], xy[keep], st[keep], image_size_px, meta, reordered, duplicates,
+                     points)
 
 
 def import_gaze(
@@ -194,7 +204,8 @@ def import_gaze(
     if camera is None:
         camera = load_rgb_camera()
     gaze = load_eye_gaze_csv(csv_path)
-    xy = camera.project_gaze(gaze.yaw_rad, gaze.pitch_rad, gaze.depth_m)
+    points = camera.gaze_points_cpf(gaze.yaw_rad, gaze.pitch_rad, gaze.depth_m)
+    xy = camera.project_cpf(points)
     dropout = ~(np.isfinite(gaze.yaw_rad) & np.isfinite(gaze.pitch_rad))
     inside = camera.in_image(xy)
     status = np.where(dropout, "dropout", np.where(inside, "ok", "outside"))
@@ -202,7 +213,8 @@ def import_gaze(
     meta = {"source": str(csv_path), "calibration": camera.source,
             "device_subtype": camera.device_subtype, "mps_format": gaze.format,
             "upright": camera.upright}
-    track = ordered_track(gaze.timestamps_s, xy, status, camera.image_size_px, meta)
+    track = ordered_track(gaze.timestamps_s, xy, status, camera.image_size_px, meta,
+                          points_cpf_m=points)
     measured = int((track.status != "dropout").sum())
     outside = int((track.status == "outside").sum())
     if measured and outside > max_outside_fraction * measured:
@@ -217,17 +229,23 @@ def import_gaze(
 def write_gaze_jsonl(track: GazeTrack, path: str | Path) -> None:
     """One header line (format, image size, calibration, source, the import's
     :class:`ImportReport`), then one line per sample:
-    ``{"t_s", "xy_px": [x, y] | null, "status"}``."""
+    ``{"t_s", "xy_px": [x, y] | null, "status"[, "p_cpf_m": [x, y, z]]}`` (the gaze point
+    in the CPF, for reprojection with a head trajectory, where it is known)."""
     meta = {k: v for k, v in track.meta.items() if k != "report"}
     header = {"format": JSONL_FORMAT, "version": JSONL_VERSION,
               "image_size_px": list(track.image_size_px), **meta,
               "report": track.report().as_dict()}
     with Path(path).open("w", encoding="utf-8") as fh:
         fh.write(json.dumps(header) + "\n")
-        for t, xy, st in zip(track.t_s, track.xy_px, track.status, strict=True):
+        points = track.points_cpf_m
+        for k, (t, xy, st) in enumerate(zip(track.t_s, track.xy_px, track.status,
+                                            strict=True)):
             pixel = None if st != "ok" else [round(float(xy[0]), 3), round(float(xy[1]), 3)]
-            fh.write(json.dumps({"t_s": round(float(t), 6), "xy_px": pixel,
-                                 "status": str(st)}) + "\n")
+            rec: dict[str, Any] = {"t_s": round(float(t), 6), "xy_px": pixel,
+                                   "status": str(st)}
+            if points is not None and np.all(np.isfinite(points[k])):
+                rec["p_cpf_m"] = [round(float(v), 6) for v in points[k]]
+            fh.write(json.dumps(rec) + "\n")
 
 
 def read_gaze_jsonl(path: str | Path) -> GazeTrack:
@@ -255,16 +273,35 @@ def read_gaze_jsonl(path: str | Path) -> GazeTrack:
     if not (isinstance(size, list) and len(size) == 2
             and all(isinstance(v, int) and v > 0 for v in size)):
         raise ValueError(f"{path}: line 1: image_size_px must be [width, height], got {size!r}")
-    t, xy, st = [], [], []
+    t, xy, st, pts = [], [], [], []
     for lineno, rec in records[1:]:
         ts, pixel, status = _parse_sample(rec, f"{path}: line {lineno}")
         t.append(ts)
         xy.append(pixel)
         st.append(status)
+        pts.append(_parse_point(rec, f"{path}: line {lineno}"))
     meta = {k: v for k, v in header.items() if k not in ("format", "version", "image_size_px")}
     meta["source"] = str(path)
+    known = any(np.isfinite(p).all() for p in pts)
     return ordered_track(np.array(t), np.array(xy, dtype=float).reshape(-1, 2),
-                         np.array(st), (size[0], size[1]), meta)
+                         np.array(st), (size[0], size[1]), meta,
+                         points_cpf_m=np.array(pts, dtype=float).reshape(-1, 3) if known
+                         else None)
+
+
+def _parse_point(rec: dict[str, Any], where: str) -> tuple[float, float, float]:
+    """A sample's optional ``p_cpf_m`` (NaN when absent)."""
+    point = rec.get("p_cpf_m")
+    if point is None:
+        return (math.nan, math.nan, math.nan)
+    try:
+        x, y, z = (float(v) for v in point)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}: p_cpf_m must be [x, y, z] in metres, got "
+                         f"{point!r}") from None
+    if not all(math.isfinite(v) for v in (x, y, z)):
+        raise ValueError(f"{where}: p_cpf_m must be finite, got {point!r}")
+    return (x, y, z)
 
 
 def _parse_sample(rec: Any, where: str) -> tuple[float, tuple[float, float], str]:
@@ -301,11 +338,21 @@ class AriaGazeReplay:
     that time, if it is ``"ok"`` and not older than ``max_gap_s`` (default 1.5 median
     periods); otherwise ``None``. After the last sample: ``None`` and :attr:`finished`
     (``loop`` starts over). :attr:`counts` says why each call gave what it gave.
+
+    With a head ``trajectory`` (MPS closed loop) and the ``camera`` the track was projected
+    with, the sample is reprojected into the frame shown now: its CPF point goes through
+    the world from the head pose at the sample's time to the pose at ``frame_time_s()``
+    (the ego view's frame's device time; default: the recording time now), then through
+    the camera. A sample whose time or the frame's has no pose plays as ``None``
+    (``no_pose``); nothing is guessed. The track must carry its CPF points (an import
+    from the CSV, or a ``gaze.jsonl`` written since they are kept).
     """
 
     def __init__(self, track: GazeTrack, *, speed: float = 1.0, start_s: float | None = None,
                  recording_start_s: float | None = None, max_gap_s: float | None = None,
-                 loop: bool = False) -> None:
+                 loop: bool = False, trajectory: HeadTrajectory | None = None,
+                 camera: RgbCamera | None = None,
+                 frame_time_s: Callable[[], float | None] | None = None) -> None:
         if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
             raise ValueError(f"speed must be a finite number > 0 (1: real time), got {speed!r}")
         period = track.period_s or 0.1
@@ -320,19 +367,52 @@ class AriaGazeReplay:
         self.loop = loop
         self.finished = False
         self.counts: dict[str, int] = dict.fromkeys(
-            ("ok", "dropout", "outside", "gap", "before", "ended"), 0)
+            ("ok", "dropout", "outside", "gap", "before", "ended", "no_pose"), 0)
         self._span_s = float(track.t_s[-1] - track.t_s[0]) + period
+        self.trajectory, self.camera, self.frame_time_s = trajectory, camera, frame_time_s
+        if trajectory is not None:
+            self._check_trajectory(trajectory, camera)
+
+    def _check_trajectory(self, trajectory: HeadTrajectory, camera: RgbCamera | None) -> None:
+        name = self.track.meta.get("source", "gaze track")
+        if self.track.points_cpf_m is None:
+            raise ValueError(f"{name}: the track has no CPF gaze points to reproject with "
+                             f"the trajectory; import it again from the MPS CSV")
+        if camera is None or camera.T_device_cpf is None:
+            raise ValueError(f"{name}: reprojecting with the trajectory needs the RGB "
+                             "camera's calibration (with its CPF)")
+        if camera.image_size_px != self.track.image_size_px:
+            raise ValueError(f"{name}: the track's pixels are in a {self.track.image_size_px}"
+                             f" px image, the camera's in {camera.image_size_px} px")
+        ok = self.track.t_s[self.track.status != "dropout"]
+        if ok.size and not trajectory.covers(ok).any():
+            a, b = trajectory.span_s
+            raise ValueError(
+                f"{trajectory.source}: the trajectory ({a:.3f}–{b:.3f} s device time) covers "
+                f"none of the gaze samples of {name} ({ok[0]:.3f}–{ok[-1]:.3f} s): a "
+                "trajectory of another recording")
 
     @classmethod
     def from_file(cls, path: str | Path, *, calib: str | Path | None = None,
+                  trajectory: str | Path | HeadTrajectory | None = None,
                   **kwargs: Any) -> AriaGazeReplay:
         """From a ``gaze.jsonl`` (pixels already) or an MPS CSV (projected now, which needs
-        the ``aria`` extra; ``calib``: its device calibration)."""
+        the ``aria`` extra; ``calib``: its device calibration); ``trajectory``: the
+        recording's ``closed_loop_trajectory.csv`` (or one read already) to reproject with."""
         path = Path(path)
+        if isinstance(trajectory, (str, Path)):
+            trajectory = HeadTrajectory.from_csv(trajectory)
         if path.suffix.lower() == ".csv":
             camera = load_rgb_camera(calib) if calib is not None else None
-            return cls(import_gaze(path, camera), **kwargs)
-        return cls(read_gaze_jsonl(path), **kwargs)
+            track = import_gaze(path, camera)
+            if camera is None and trajectory is not None:
+                camera = load_rgb_camera()
+        else:
+            track = read_gaze_jsonl(path)
+            camera = None
+            if trajectory is not None:
+                camera = load_rgb_camera(calib, image_size_px=track.image_size_px[1])
+        return cls(track, trajectory=trajectory, camera=camera, **kwargs)
 
     def recording_time_s(self, t_s: float) -> float:
         if self.start_s is None:
@@ -352,12 +432,32 @@ class AriaGazeReplay:
         k = int(np.searchsorted(times, t, side="right")) - 1
         if t - times[k] > self.max_gap_s:
             return self._none("gap")
+        if self.trajectory is not None:
+            return self._reprojected(k, t)
         status = str(self.track.status[k])
         if status != "ok":
             return self._none(status)
         self.counts["ok"] += 1
         x, y = self.track.xy_px[k]
         return (float(x), float(y))
+
+    def _reprojected(self, k: int, t_now_s: float) -> Point | None:
+        """Sample ``k`` in the frame shown now (class doc)."""
+        assert self.trajectory is not None and self.camera is not None
+        point = self.track.points_cpf_m[k]  # type: ignore[index]
+        if not np.all(np.isfinite(point)):
+            return self._none("dropout")
+        frame_s = self.frame_time_s() if self.frame_time_s is not None else None
+        moved = reproject_cpf(point, float(self.track.t_s[k]),
+                              t_now_s if frame_s is None else float(frame_s),
+                              self.trajectory, self.camera.T_device_cpf)  # type: ignore[arg-type]
+        if moved is None:
+            return self._none("no_pose")
+        xy = self.camera.project_cpf(moved[None, :])
+        if not bool(self.camera.in_image(xy)[0]):
+            return self._none("outside")
+        self.counts["ok"] += 1
+        return (float(xy[0, 0]), float(xy[0, 1]))
 
     def _none(self, why: str) -> None:
         self.counts[why] += 1
@@ -524,14 +624,22 @@ class AriaEgoView:
         self.recording_start_s = (first_ns * 1e-9 if recording_start_s is None
                                   else float(recording_start_s))
         self.last_frame: Any = None
+        self.last_frame_time_s: float | None = None  # device time of the last frame taken
+
+    def frame_time_s(self) -> float | None:
+        """The device time of the frame shown last (for :class:`AriaGazeReplay`'s
+        ``frame_time_s``: the gaze is reprojected into it)."""
+        return self.last_frame_time_s
 
     def frame(self, t_s: float) -> np.ndarray:
         """The upright RGB frame closest to session time ``t_s``."""
         if self.start_s is None:
             self.start_s = float(t_s)
         rec_s = self.recording_start_s + (float(t_s) - self.start_s) * self.speed
-        image_data, _record = self.provider.get_image_data_by_time_ns(
+        image_data, record = self.provider.get_image_data_by_time_ns(
             self.stream_id, round(rec_s * 1e9), self._domain, self._closest)
+        stamp_ns = getattr(record, "capture_timestamp_ns", None)
+        self.last_frame_time_s = rec_s if stamp_ns is None else float(stamp_ns) * 1e-9
         raw = np.asarray(image_data.to_numpy_array())
         check_stream_matches(self.camera, raw.shape, self.name)
         return np.ascontiguousarray(np.rot90(raw, k=-1)) if self.camera.upright else raw
@@ -551,11 +659,14 @@ GAZE_CSV_NAMES = ("personalized_eye_gaze.csv", "general_eye_gaze.csv",
 class AriaRecording:
     """The files of one recorded session in a folder as MPS and the glasses write them:
     a ``*.vrs`` (optional) and ``[mps/]eye_gaze/<one of GAZE_CSV_NAMES>`` (personalized
-    preferred), or a ``gaze.jsonl`` from ``glance-say gaze import``."""
+    preferred), or a ``gaze.jsonl`` from ``glance-say gaze import``; ``trajectory``: the
+    MPS ``closed_loop_trajectory.csv`` where there is one
+    (:func:`~glance_say_bt.devices.aria_trajectory.find_trajectory`)."""
 
     folder: Path
     gaze: Path
     vrs: Path | None
+    trajectory: Path | None = None
 
     @classmethod
     def find(cls, folder: str | Path) -> AriaRecording:
@@ -570,7 +681,7 @@ class AriaRecording:
             raise ValueError(f"aria-replay:{root}: no gaze.jsonl or MPS eye-gaze CSV "
                              f"({', '.join(GAZE_CSV_NAMES)}) in it or in mps/eye_gaze/")
         vrs = sorted(root.glob("*.vrs"))
-        return cls(root, gaze, vrs[0] if vrs else None)
+        return cls(root, gaze, vrs[0] if vrs else None, find_trajectory(root))
 
 
 __all__ = [

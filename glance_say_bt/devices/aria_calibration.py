@@ -122,6 +122,9 @@ class RgbCamera:
     upright: bool
     source: str
     device_subtype: str
+    T_device_cpf: np.ndarray | None = None
+    """4×4, CPF → device frame (the MPS trajectory's ``device``): what reprojecting gaze
+    with the head pose needs (:mod:`glance_say_bt.devices.aria_trajectory`)."""
 
     @property
     def image_size_px(self) -> tuple[int, int]:
@@ -152,6 +155,14 @@ class RgbCamera:
                      depth_m: np.ndarray | None = None) -> np.ndarray:
         """``(N, 2)`` pixels of MPS gaze (CPF yaw/pitch, radians) at ``depth_m`` (NaN or
         absent: :data:`DEFAULT_GAZE_DEPTH_M`); NaN rows for a dropout or no projection."""
+        return self.project_cpf(self.gaze_points_cpf(yaw_rad, pitch_rad, depth_m))
+
+    @staticmethod
+    def gaze_points_cpf(yaw_rad: np.ndarray, pitch_rad: np.ndarray,
+                        depth_m: np.ndarray | None = None) -> np.ndarray:
+        """``(N, 3)`` CPF points of MPS gaze at ``depth_m`` (NaN or absent:
+        :data:`DEFAULT_GAZE_DEPTH_M`), through projectaria-tools'
+        ``get_eyegaze_point_at_depth``; NaN rows for a dropout."""
         core = require_projectaria_tools()
         yaw = np.atleast_1d(np.asarray(yaw_rad, dtype=float))
         pitch = np.atleast_1d(np.asarray(pitch_rad, dtype=float))
@@ -163,7 +174,7 @@ class RgbCamera:
             if math.isfinite(yaw[k]) and math.isfinite(pitch[k]):
                 points[k] = np.asarray(core.mps.get_eyegaze_point_at_depth(
                     float(yaw[k]), float(pitch[k]), float(depth[k]))).reshape(3)
-        return self.project_cpf(points)
+        return points
 
     def in_image(self, xy_px: np.ndarray) -> np.ndarray:
         """Boolean mask of finite pixels inside the (upright) image."""
@@ -322,8 +333,9 @@ def rgb_camera_from_device(device: Any, *, image_size_px: int | None = DEFAULT_I
     T_cpf_device = device.get_transform_device_cpf().inverse()
     T_cpf_camera = (T_cpf_device @ cam.get_transform_device_camera()).to_matrix()
     T_camera_cpf = np.linalg.inv(np.asarray(T_cpf_camera, dtype=float))
+    T_device_cpf = np.asarray(device.get_transform_device_cpf().to_matrix(), dtype=float)
     return RgbCamera(cam, T_camera_cpf, w, h, upright, source,
-                     str(device.get_device_subtype()))
+                     str(device.get_device_subtype()), T_device_cpf.reshape(4, 4))
 
 
 def check_stream_matches(camera: RgbCamera, image_shape: tuple[int, ...], what: str) -> None:

@@ -26,13 +26,19 @@ from glance_say_bt.dialogue.answers import (
     answer_only,
     classify_answer,
     clean_text,
+    is_cancel,
     is_stop,
     tokens,
 )
+from glance_say_bt.dialogue.feasibility import infeasibility
+from glance_say_bt.dialogue.frames import VAGUE, VERB_LEXICON, frame_rule, read_frame, settle
 from glance_say_bt.dialogue.history import IntentHistory, IntentSnapshot
 from glance_say_bt.dialogue.io import Utterance
+from glance_say_bt.dialogue.negation import split_negation
+from glance_say_bt.dialogue.normalise import IRREGULAR, drop_fillers, normalise
 from glance_say_bt.dialogue.roles import (
     DEICTIC_WORDS,
+    DETERMINERS,
     Lexicon,
     Mention,
     SlotFiller,
@@ -97,7 +103,7 @@ SYNONYMS: dict[str, tuple[str, ...]] = {
     "pick": ("pick", "take", "grab", "lift", "get"),
     "put": ("put", "place", "set", "drop", "lay"),
     "pour": ("pour", "empty", "tip"),
-    "swap": ("swap", "switch", "exchange"),
+    "swap": ("swap", "switch", "exchange", "trade"),
     "grasp": ("grasp", "grip", "hold", "clutch"),
     "push": ("push", "shove", "slide", "nudge"),
     "move": ("move", "bring", "carry", "shift"),
@@ -120,6 +126,18 @@ class CommandMatch:
     score: float = 0.0
     phrase: str | None = None  # the primitive's phrase, "pour the {x} into the {y}"
     utterance: Utterance | None = field(default=None, compare=False, repr=False)
+    #: kind ``no``: the primitive a negated command names ("don't pour the cup": pour)
+    negated: str | None = None
+    #: kind ``no``: the words call the request off ("never mind"), not only this offer
+    cancel: bool = False
+    #: why the command cannot be done as said (kind ``incomplete``, the slot in
+    #: ``missing``): "I can't pour into the table: it is a surface …", see
+    #: :func:`glance_say_bt.dialogue.feasibility.refuse_infeasible`
+    refused: str | None = None
+    #: the slots the user filled by name, each with the relation word it was said with
+    #: ("into": ``"in"``), what :func:`~glance_say_bt.dialogue.feasibility.infeasibility`
+    #: checks; a slot filled by a glance or a pointing word is not in it
+    named: Mapping[str, str | None] = field(default_factory=dict, compare=False)
 
     @property
     def ambiguous(self) -> bool:
@@ -181,17 +199,45 @@ class PrimitiveChoice:
     score: float = 0.0
 
 
+@dataclass(frozen=True)
+class Prepared:
+    """What :meth:`MatcherBase.prepare` makes of an utterance: the words to match, or the
+    match already (stop, yes, no, a cancel, a command negated as a whole); ``polite``
+    when a request frame or courtesy was taken off."""
+
+    tokens: tuple[Token, ...]
+    match: CommandMatch | None = None
+    polite: bool = False
+
+
+def _names_one_object(
+    toks: Sequence[Token], mentions: Sequence[Mention], is_verb: Any
+) -> bool:
+    """The words are one named object and nothing else ("the mug", "the blue bowl")."""
+    if len(mentions) != 1 or any(is_verb(t.text) for t in toks):
+        return False
+    m = mentions[0]
+    return (m.index == 0 and len(m.words) == len(toks) and m.relation is None
+            and not m.support and (m.label is not None or m.colour is not None))
+
+
 class MatcherBase:
     """Fast path, mentions, slot filling and clarification; subclasses choose the primitive
     in :meth:`choose` from the words (object mentions already found)."""
 
     def __init__(
-        self, registry: PrimitiveRegistry, synonyms: Mapping[str, Sequence[str]] | None = None
+        self,
+        registry: PrimitiveRegistry,
+        synonyms: Mapping[str, Sequence[str]] | None = None,
+        *,
+        check_feasibility: bool = True,
     ) -> None:
         self.registry = registry
         self.synonyms = dict(SYNONYMS if synonyms is None else synonyms)
         self.verb_primitives = self._verb_table()
         self._verb_words = frozenset(self.verb_primitives)
+        #: let feasibility narrow an ambiguous choice ("the cup onto the plate": no pour)
+        self.check_feasibility = check_feasibility
 
     def _verb_table(self) -> dict[str, frozenset[str]]:
         """Verb -> the primitives it can start: names, :data:`SYNONYMS` and the first word of
@@ -228,6 +274,79 @@ class MatcherBase:
         """Words that are verbs of some primitive (never read as unknown objects)."""
         return self._verb_words
 
+    def is_verb(self, word: str) -> bool:
+        """Whether ``word`` is a form of a primitive's verb, or of one
+        :data:`~glance_say_bt.dialogue.frames.VERB_LEXICON` maps onto one."""
+        return self.base_verb(word) is not None
+
+    def base_verb(self, word: str) -> str | None:
+        """The verb ``word`` is a form of ("picking" → "pick", "held" → "hold", "raised"
+        → "lift" through the lexicon), or ``None``."""
+        table = self.verb_primitives
+        for form in (word, IRREGULAR.get(word, word), *_stems(word)):
+            if form in table:
+                return form
+            mapped = VERB_LEXICON.get(form)
+            if mapped is not None and mapped in table:
+                return mapped
+        return None
+
+    def _canonical(self, toks: Sequence[Token]) -> list[Token]:
+        """Verbs of :data:`~glance_say_bt.dialogue.frames.VERB_LEXICON` said as the
+        registry verb they mean ("decant" → "pour"), unless a primitive uses the word
+        itself; never a noun after a determiner ("the position")."""
+        out: list[Token] = []
+        for i, t in enumerate(toks):
+            base = self.base_verb(t.text)
+            if (base is not None and base != t.text and t.text not in self.verb_primitives
+                    and not self.primitives_of(t.text) and base not in _FILLER
+                    and (i == 0 or toks[i - 1].text not in DETERMINERS)):
+                t = replace(t, text=base)
+            out.append(t)
+        return out
+
+    def prepare(self, utterance: Utterance | str) -> Prepared:
+        """The words the matcher reads: fillers, slips and politeness gone (see
+        :mod:`~glance_say_bt.dialogue.normalise`), negated parts out, paraphrase verbs
+        canonical. With them, the match when the words are a whole answer already: stop,
+        yes, no or a cancel, or a command negated as a whole ("don't pour the cup")."""
+        text = utterance if isinstance(utterance, str) else utterance.text
+        raw = timed_tokens(utterance)
+        if any(t.text in STOP_WORDS for t in raw):
+            return Prepared(tuple(raw), CommandMatch("stop", text, score=1.0))
+        toks = drop_fillers(raw)
+        words = [t.text for t in toks]
+        answer = answer_only(words)
+        if answer is not None:
+            return Prepared(tuple(toks), CommandMatch(
+                answer, text, score=1.0, cancel=answer == "no" and is_cancel(words)))
+        norm = normalise(toks, self.is_verb)
+        toks = list(norm.tokens)
+        negation = split_negation(toks, self.is_verb)
+        if negation is not None:
+            if not negation.kept:
+                return Prepared((), self._refusal(text, negation.refused))
+            toks = list(negation.kept)
+            if not any(self.is_verb(t.text) for t in toks):
+                # "not the blue one, the green one", "that's not what I meant": a no; what
+                # is left may still answer a question ("Which bowl?")
+                return Prepared(tuple(toks), CommandMatch("no", text, score=1.0))
+        return Prepared(tuple(self._canonical(toks)), None, norm.polite)
+
+    def _refusal(self, text: str, refused: Sequence[Token]) -> CommandMatch:
+        """The match of a command negated as a whole: kind ``no``, naming the primitive its
+        verb is of when there is one, and saying what the robot won't do."""
+        words = [t.text for t in refused]
+        names = sorted({n for w in words[:1] for n in self.primitives_of(self.base_verb(w) or w)})
+        if not words:
+            return CommandMatch("no", text, score=1.0)
+        said = " ".join(words)
+        said = said if len(said) <= QUOTED_CHARS else said[:QUOTED_CHARS - 1] + "…"
+        return CommandMatch(
+            "no", text, score=1.0, negated=names[0] if len(names) == 1 else None,
+            question=f"OK, I won't {said}. What should I do instead?",
+        )
+
     # -- matching -------------------------------------------------------------------------
     def match(
         self, utterance: Utterance | str, scene: SceneGraph, intent: IntentSnapshot
@@ -235,20 +354,23 @@ class MatcherBase:
         text = utterance if isinstance(utterance, str) else utterance.text
         if len(text) > MAX_UTTERANCE_CHARS:
             return too_long_match(text)
-        toks = timed_tokens(utterance)
-        words = [t.text for t in toks]
         heard = utterance if isinstance(utterance, Utterance) else None
-        if not words:
+        if not timed_tokens(utterance):
             return CommandMatch("unknown", text, question=_no_words(text))
-        if any(w in STOP_WORDS for w in words):
-            return CommandMatch("stop", text, score=1.0)
-        answer = answer_only(words)
-        if answer is not None:
-            return CommandMatch(answer, text, score=1.0)
+        prepared = self.prepare(utterance)
+        if prepared.match is not None:
+            return prepared.match
+        toks = list(prepared.tokens)
         lexicon = Lexicon.of(scene)
         mentions = find_mentions(toks, lexicon, self.verbs())
-        choice = self.choose(words, mentions)
+        if prepared.polite and _names_one_object(toks, mentions, self.is_verb):
+            # "the mug, please": a request for the mug, as "get the mug" is
+            toks = [Token("get", toks[0].t_s), *toks]
+            mentions = find_mentions(toks, lexicon, self.verbs())
+        words = [t.text for t in toks]
         filler = SlotFiller(scene, lexicon, intent)
+        choice = self._choose_by_frame(words, mentions, filler, toks) if words \
+            else PrimitiveChoice("unknown")
         if choice.kind == "unknown":
             target = self._gazed_name(filler, intent)
             return CommandMatch(
@@ -260,6 +382,65 @@ class MatcherBase:
         return self._fill(self.registry.get(choice.primitive), text, heard, toks, mentions,
                           filler, choice.score)
 
+    def _choose_by_frame(
+        self,
+        words: Sequence[str],
+        mentions: Sequence[Mention],
+        filler: SlotFiller,
+        toks: Sequence[Token],
+    ) -> PrimitiveChoice:
+        """The verb frame's rule when it leaves no doubt (:func:`~glance_say_bt.dialogue.
+        frames.frame_rule`), else :meth:`choose`; an ambiguous choice narrowed to the
+        readings that differ in what the robot would do and that it can do at all."""
+        frame = read_frame(words, mentions, self.base_verb)
+        said = {b for w in words if (b := self.base_verb(w)) is not None}
+        alternatives = "or" in words and len(said) > 1  # "put or pour the cup": never settled
+        rule = None if alternatives else \
+            frame_rule(words, frame, {spec.name for spec in self.registry})
+        if rule is not None and rule != VAGUE:
+            return PrimitiveChoice("command", rule, score=1.0)
+        choice = self.choose(words, mentions)
+        if rule == VAGUE:  # "take care of the box": ask, whatever the nearest phrase
+            candidates = (choice.primitive,) if choice.kind == "command" else choice.candidates
+            return PrimitiveChoice("ambiguous", candidates=tuple(c for c in candidates if c),
+                                   score=choice.score)
+        if choice.kind != "ambiguous" or not choice.candidates or alternatives:
+            return choice
+        left = self._feasible(choice.candidates, mentions, filler, toks)
+        left = settle(left, frame, lambda m: m.support)
+        if len(left) == 1:
+            return PrimitiveChoice("command", left[0], score=choice.score)
+        return replace(choice, candidates=tuple(left))
+
+    def _feasible(
+        self,
+        candidates: Sequence[str],
+        mentions: Sequence[Mention],
+        filler: SlotFiller,
+        toks: Sequence[Token],
+    ) -> list[str]:
+        """The candidates without those whose named destination cannot receive anything
+        ("the cup onto the plate": not a pour, the plate holds nothing). Only a container
+        refusal narrows the choice: that readings differ in which object they act on
+        ("move or swap?") says nothing about what the words meant, so those are asked."""
+        if not self.check_feasibility:
+            return list(candidates)
+        ok = []
+        for c in candidates:
+            refusal = None
+            if c in self.registry:
+                spec = self.registry.get(c)
+                fill = filler.fill(spec, mentions, toks, None, check_glance=False)
+                refusal = self._refusal_of(spec, fill, filler.scene)
+            if refusal is None or refusal.predicate != "container":
+                ok.append(c)
+        return ok or list(candidates)
+
+    @staticmethod
+    def _refusal_of(spec: PrimitiveSpec, fill: Any, scene: SceneGraph) -> Any:
+        named = _named_relations(fill.named)
+        return infeasibility(spec, fill.params, scene, named, slots=named)
+
     def _ambiguous(
         self,
         text: str,
@@ -269,6 +450,13 @@ class MatcherBase:
         mentions: Sequence[Mention],
         toks: Sequence[Token],
     ) -> CommandMatch:
+        if not choice.candidates:  # "get rid of the lid": no reading to offer
+            named = next((m for m in mentions if m.label and not m.support), None)
+            ids = filler.lexicon.by_label.get(named.label, ()) if named and named.label else ()
+            thing = filler.name_of(ids[0]) if len(ids) == 1 else \
+                (f"the {named.label}" if named else "it")
+            return CommandMatch("ambiguous", text, score=choice.score, utterance=heard,
+                                question=f"What should I do with {thing}?")
         options = " or ".join(choice.candidates)
         spec = self.registry.get(choice.candidates[0])
         fill = filler.fill(spec, mentions, toks, toks[0].t_s if toks else None)
@@ -290,8 +478,14 @@ class MatcherBase:
         filler: SlotFiller,
         score: float,
         given: Mapping[str, Any] | None = None,
+        answered: Mapping[str, Mention] | None = None,
     ) -> CommandMatch:
+        """``answered``: the mentions an answer filled ``given`` slots with (recorded as
+        named, so feasibility checks them like the command's own: "Pour it into which
+        container?" "The plate.")."""
         fill = filler.fill(spec, mentions, toks, toks[0].t_s if toks else None, given)
+        if answered:
+            fill.named.update({k: m for k, m in answered.items() if k in fill.params})
         twice = spec.repeated_object(fill.params, filler.scene.has) if not fill.missing \
             else None
         if twice is not None:
@@ -303,14 +497,16 @@ class MatcherBase:
                 question=f"You said {filler.name_of(fill.params[twice])} twice. Which other "
                          "object do you mean?", score=score, utterance=heard,
             )
+        named = _named_relations(fill.named)
         if fill.missing:
             return CommandMatch(
                 "incomplete", text, primitive=spec.name, params=fill.params,
                 missing=tuple(fill.missing), question=fill.question, score=score,
-                utterance=heard,
+                utterance=heard, named=named,
             )
         return CommandMatch("command", text, primitive=spec.name, params=fill.params,
-                            score=score, phrase=_phrase(spec, fill.params), utterance=heard)
+                            score=score, phrase=_phrase(spec, fill.params), utterance=heard,
+                            named=named)
 
     @staticmethod
     def _gazed_name(filler: SlotFiller, intent: IntentSnapshot) -> str | None:
@@ -332,16 +528,23 @@ class MatcherBase:
         text = utterance if isinstance(utterance, str) else utterance.text
         if len(text) > MAX_UTTERANCE_CHARS:
             return answer
-        toks = timed_tokens(utterance)
+        toks = list(self.prepare(utterance).tokens)
         words = [t.text for t in toks]
         new_command = answer.kind == "command" and any(w in self.verbs() for w in words)
-        if new_command or answer.kind == "stop" or previous.kind not in ("ambiguous", "incomplete"):
-            return answer
+        called_off = answer.kind == "no" and (answer.cancel or answer.negated is not None)
+        if new_command or called_off or answer.kind == "stop" \
+                or previous.kind not in ("ambiguous", "incomplete"):
+            return answer  # "never mind" calls the question off with the request
         lexicon = Lexicon.of(scene)
         filler = SlotFiller(scene, lexicon, intent)
         old = previous.utterance or previous.text
-        old_toks = timed_tokens(old)
+        old_toks = list(self.prepare(old).tokens)
         old_mentions = find_mentions(old_toks, lexicon, self.verbs())
+        if previous.kind == "ambiguous" and answer.kind == "yes" \
+                and len(previous.candidates) == 1:
+            # "Do you want me to pick the box?" "Yes."
+            return self._fill(self.registry.get(previous.candidates[0]), previous.text,
+                              previous.utterance, old_toks, old_mentions, filler, previous.score)
         if previous.kind == "ambiguous":
             choice = self.choose(words, find_mentions(toks, lexicon, self.verbs()),
                                  among=previous.candidates)
@@ -352,11 +555,10 @@ class MatcherBase:
         if previous.primitive is None:
             return answer
         spec = self.registry.get(previous.primitive)
-        new_mentions = [
-            # the answer names the missing slot whatever preposition it uses
-            replace(m, relation=None) for m in find_mentions(toks, lexicon, self.verbs())
-            if m.relation != "from" and not m.is_landmark
-        ]
+        said = [m for m in find_mentions(toks, lexicon, self.verbs())
+                if m.relation != "from" and not m.is_landmark]
+        # the answer names the missing slot whatever preposition it uses
+        new_mentions = [replace(m, relation=None) for m in said]
         if not new_mentions:
             return replace(previous, question=previous.question)
         given = {k: v for k, v in previous.params.items() if k not in previous.missing}
@@ -366,8 +568,17 @@ class MatcherBase:
         if slot not in fill.params:
             return replace(previous, question=fill.question or previous.question)
         given[slot] = fill.params[slot]
-        return self._fill(spec, f"{previous.text} {answer.text}", previous.utterance, old_toks,
-                          [], filler, previous.score, given=given)
+        done = self._fill(spec, f"{previous.text} {answer.text}", previous.utterance,
+                          old_toks, [], filler, previous.score, given=given,
+                          answered={slot: said[0]})
+        kept = {k: v for k, v in previous.named.items() if k in given and k != slot}
+        return replace(done, named={**kept, **done.named})
+
+
+def _named_relations(named: Mapping[str, Mention]) -> dict[str, str | None]:
+    """Slot -> the relation word it was said with, for the slots filled by a spoken name
+    ("the table", "the green bowl"), not by a pointing word or a glance."""
+    return {slot: m.relation for slot, m in named.items() if m.label or m.colour}
 
 
 def _no_words(text: str, shown_chars: int = QUOTED_CHARS) -> str:

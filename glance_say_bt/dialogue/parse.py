@@ -4,7 +4,10 @@ benchmark scores.
 The record's ``kind`` is ``command``, ``yes``, ``no``, ``stop`` or ``unknown``. A command may
 still need an answer: ``ambiguous`` says *which primitive* is unclear (candidates listed),
 ``missing`` lists parameters the words and the gaze did not fill, and ``question`` is what
-the robot would ask.
+the robot would ask. A command the named objects make impossible ("pour the cup onto the
+table") carries ``refused``, the reason, with the slot it names in ``missing``. A ``no`` may
+be a cancel (``cancel``: "never mind") or a negated command (``negated``: the primitive
+"don't pour the cup" names, which is not done).
 """
 
 from __future__ import annotations
@@ -21,6 +24,8 @@ from glance_say_bt.dialogue.matcher import (
     too_long_match,
     utterance_problem,
 )
+from glance_say_bt.dialogue.refusal import refuse_infeasible
+from glance_say_bt.registry import PrimitiveRegistry
 from glance_say_bt.topology.scene_graph import SceneGraph
 
 #: CommandMatch kinds -> the record's kind
@@ -49,6 +54,12 @@ class ParseResult:
     match: CommandMatch | None = field(default=None, compare=False, repr=False)
     #: what was wrong with the text itself (undecodable bytes replaced), else ``None``
     note: str | None = None
+    #: why the command cannot be done as said ("I can't pour into the table: …")
+    refused: str | None = None
+    #: kind ``no``: the primitive a negated command names ("don't pour …": ``pour``)
+    negated: str | None = None
+    #: kind ``no``: the request is called off ("never mind", "forget it")
+    cancel: bool = False
 
     @property
     def asks(self) -> bool:
@@ -69,6 +80,12 @@ class ParseResult:
             out["missing"] = list(self.missing)
         if self.candidates:
             out["candidates"] = list(self.candidates)
+        if self.refused is not None:
+            out["refused"] = self.refused
+        if self.negated is not None:
+            out["negated"] = self.negated
+        if self.cancel:
+            out["cancel"] = True
         if self.note is not None:
             out["note"] = self.note
         return out
@@ -87,6 +104,9 @@ def from_match(match: CommandMatch) -> ParseResult:
         missing=tuple(match.missing),
         candidates=tuple(match.candidates),
         match=match,
+        refused=match.refused,
+        negated=match.negated,
+        cancel=match.cancel,
     )
 
 
@@ -102,7 +122,10 @@ def parse_utterance(
     the record is ``unknown``, asks for fewer words, and its ``note`` states the cap.
     Lone surrogates in the text (bytes that were not UTF-8, smuggled in by Python's
     ``surrogateescape``) are replaced by U+FFFD before matching, and the record's ``note``
-    says so: they cannot be written as UTF-8 or valid JSON."""
+    says so: they cannot be written as UTF-8 or valid JSON. A command whose named objects
+    cannot take their part is refused with the reason
+    (:func:`~glance_say_bt.dialogue.refusal.refuse_infeasible`, over the matcher's
+    ``registry``)."""
     text = utterance if isinstance(utterance, str) else utterance.text
     too_long = utterance_problem(text)
     if too_long is not None:
@@ -114,5 +137,9 @@ def parse_utterance(
         note = (f"the text is not valid UTF-8: {bad} undecodable byte(s) or broken "
                 "character(s) read as U+FFFD")
         utterance = cleaned if isinstance(utterance, str) else replace(utterance, text=cleaned)
-    result = from_match(matcher.match(utterance, scene, intent or IntentSnapshot()))
+    match = matcher.match(utterance, scene, intent or IntentSnapshot())
+    registry = getattr(matcher, "registry", None)
+    if isinstance(registry, PrimitiveRegistry):
+        match = refuse_infeasible(match, scene, registry)  # "pour it onto the table"
+    result = from_match(match)
     return result if note is None else replace(result, note=note)

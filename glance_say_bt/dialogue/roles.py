@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -63,6 +63,8 @@ NOT_NOUNS = frozenset(
         "big", "small", "little", "large", "tall", "short", "empty", "full", "new", "old",
         "around", "over", "up", "down", "away", "please", "now", "again", "too",
         "moment", "minute", "bit", "while", "sec", "favour", "favor", "lot",
+        # the robot's own parts ("close your gripper on the cup") are never scene objects
+        "hand", "hands", "gripper", "grippers", "fingers", "finger", "claw", "arm",
     }
 )
 _PRONOUNS = frozenset({"you", "i", "we", "u", "it", "they", "he", "she"})
@@ -243,7 +245,18 @@ def find_mentions(
             i = k + 1
             continue
         i += 1
+    verbs = frozenset(not_nouns)
+    out = [_over_as_particle(m, words, verbs) for m in out]
     return attach_places(out, words, _relation)  # "the block in the third row"
+
+
+def _over_as_particle(m: Mention, words: Sequence[str], verbs: frozenset[str]) -> Mention:
+    """"swap *over* the mug and the box", "hand over the cup": "over" said right after the
+    verb is its particle, not "on top of" (as in "tip the cup over the bowl")."""
+    i = m.index
+    if m.relation == "on" and i >= 2 and words[i - 1] == "over" and words[i - 2] in verbs:
+        return replace(m, relation=None)
+    return m
 
 
 def landmarks_of(mentions: Sequence[Mention]) -> dict[int, Mention]:
@@ -263,23 +276,36 @@ def landmarks_of(mentions: Sequence[Mention]) -> dict[int, Mention]:
 #: words between a relation and its object: "on top of the box", "in front of the plate"
 _RELATION_FILLERS = frozenset(
     {"the", "a", "an", "of", "top", "front", "inside", "middle", "side", "edge", "over",
-     "right", "left", "my", "your"}
+     "right", "left", "my", "your", "centre", "center"}
 )
+
+
+#: fillers that make "in", "on" or "to" mean beside ("in front of", "to the left of")
+_BESIDE_FILLERS = frozenset({"front", "side", "left", "right"})
 
 
 def _relation(words: Sequence[str], start: int) -> str | None:
     """The relation word before a mention ("into the bowl", "next to the plate", "on top of
     the box"); ``"from"`` for a source ("from the bottle", "out of the cup")."""
     i = start - 1
+    beside = False  # "in front of", "to the left of", "on the side of": next to it
+    middle = False  # "in the middle of the plate": on it, whatever it is
     while i >= 0 and start - i <= 5 and words[i] in _RELATION_FILLERS:
         if words[i] == "of" and i - 1 >= 0 and words[i - 1] in ("out", "off"):
             return "from"
         if words[i] == "over" and i - 1 >= 0 and words[i - 1] not in DESTINATION_WORDS:
             return "on"  # "tip the cup over the bowl"
+        # "to the left *of*": a side of the object; "on the right plate" names the plate
+        beside = beside or (words[i] in _BESIDE_FILLERS and words[i + 1] == "of")
+        middle = middle or words[i] in ("middle", "centre", "center")
         i -= 1
     if i < 0:
         return None
     w = words[i]
+    if beside and w in ("in", "on", "to"):
+        return "next to"
+    if middle and w == "in":
+        return "on"
     if w in LANDMARK_WORDS or (w == "by" and i >= 1 and words[i - 1] in ("covered", "hidden")):
         return UNDER
     if w in ("from", "off"):
@@ -424,7 +450,7 @@ class SlotFiller:
         required = {p.name for p in spec.params if p.required}
         out.missing = [s for s in out.missing if s in required]
         if out.missing and out.question is None:
-            out.question = self._ask_for(spec, out.missing[0], out.params)
+            out.question = self.ask_for(spec, out.missing[0], out.params)
         # parameter order: the tree offers candidates for the first one (OfferCandidate)
         order = [p.name for p in spec.params]
         out.params = {k: out.params[k] for k in sorted(out.params, key=_rank_in(order))}
@@ -533,7 +559,7 @@ class SlotFiller:
             return [i for i in self.lexicon.by_colour.get(m.colour, ()) if self.scene.has(i)]
         return []
 
-    def _ask_for(self, spec: PrimitiveSpec, slot: str, params: Mapping[str, Any]) -> str:
+    def ask_for(self, spec: PrimitiveSpec, slot: str, params: Mapping[str, Any]) -> str:
         slots = object_slots(spec)
         first = params.get(slots[0]) if slots else None
         thing = self.name_of(first) if isinstance(first, str) and self.scene.has(first) else "it"

@@ -35,6 +35,7 @@ if TYPE_CHECKING:
     import mujoco
 
     from glance_say_bt.dialogue import io as dialogue_io
+    from glance_say_bt.registry import PrimitiveRegistry
 
 DEFAULT_OUT_DIR = Path("results") / "demo"
 FRAME_EVERY_TICKS = 5  # 4 frames per simulated second at 20 Hz
@@ -339,6 +340,9 @@ class DemoConfig:
     around first, the ego view comes from rendered frames, the views are aligned) or
     ``"given"`` (ellipses projected from the physics state; the kinematic world's only
     mode)."""
+    registry: PrimitiveRegistry | None = field(default=None, compare=False)
+    """The primitives the tree understands (``None``: the built-ins; ``demo --plugin``
+    adds a designer's)."""
 
     def __post_init__(self) -> None:
         if not self.speed > 0:
@@ -373,7 +377,7 @@ def run_demo(
         console.print("the robot looks around the workspace with its wrist camera …")
     sr = scenarios.start(scenario, world=cfg.world, seed=cfg.seed, log_path=cfg.log_path,
                          cameras=rendering, voice=cfg.voice, perception=perception,
-                         intent=cfg.intent)
+                         intent=cfg.intent, registry=cfg.registry)
     session = sr.session
     session.tree.visitors.append(py_trees.visitors.SnapshotVisitor())
     session.tree.snapshot_visitor = session.tree.visitors[-1]
@@ -633,6 +637,7 @@ def run_interactive(
     stream_in: TextIO | None = None,
     max_s: float = 3600.0,
     intent: str | None = None,
+    registry: PrimitiveRegistry | None = None,
 ) -> bool:
     """A person types the commands and answers; the scenario's scripted gaze does the looking.
 
@@ -666,7 +671,8 @@ def run_interactive(
         return made[0]
 
     sr = scenarios.start(
-        scenario, world=world, seed=seed, log_path=log_path, dialogue=typed, intent=intent
+        scenario, world=world, seed=seed, log_path=log_path, dialogue=typed, intent=intent,
+        registry=registry,
     )
     talk, session = made[0], sr.session
     looks = ", ".join(f"{obj} from {t:g} s" for t, obj in sr.scenario.looks)

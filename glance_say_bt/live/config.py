@@ -8,11 +8,15 @@ world is built or a port is opened.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from glance_say_bt.intent.choice import INTENT_CHOICES
 from glance_say_bt.live.specs import GazeSpec, parse_camera, parse_robot
+
+if TYPE_CHECKING:
+    from glance_say_bt.registry import PrimitiveRegistry
 
 WORLDS = ("sim", "kinematic")
 PERCEPTION = ("projected", "rendered")
@@ -50,7 +54,8 @@ class LiveConfig:
     (the robot view from a RealSense; its loss stops the arm). Devices need
     ``world="kinematic"``: the tree then plans on ``scene``, the table as it was set up.
     ``intent``: the tree's intent estimator (``"sticky-glance"``, the paper's rule, or
-    ``"sticky-glance+"``).
+    ``"sticky-glance+"``). ``registry``: the primitives the tree understands (``None``: the
+    built-ins; ``live --plugin`` adds a designer's).
     """
 
     world: str = "sim"
@@ -71,6 +76,7 @@ class LiveConfig:
     robot: str = "world"
     camera: str = "world"
     intent: str = "sticky-glance"
+    registry: PrimitiveRegistry | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         _choice("world", self.world, WORLDS)

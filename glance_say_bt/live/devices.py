@@ -8,11 +8,17 @@ this module's business. A recording's pixels are in the glasses' upright RGB ima
 is one uniform scale to the ego image's height, centred: the wearer's view shown as if the
 twin's head camera were the glasses' RGB camera (its aspect kept; the left and right edges
 of the square image fall outside the 4:3 one and read as "not looking").
+
+It also holds the device camera's side: :class:`CameraFrames` (its colour image as the
+page's robot view) and :func:`perceive_with_camera` (the arm's look-around with it before
+the tree starts, the scene graph becoming what it saw).
 """
 
 from __future__ import annotations
 
+import logging
 import threading
+import time
 from collections.abc import Mapping
 from typing import Any
 
@@ -20,6 +26,8 @@ from glance_say_bt.camera import Ellipse, Point
 from glance_say_bt.clock import Clock
 from glance_say_bt.live.inputs import InputError
 from glance_say_bt.live.specs import GazeSpec
+
+log = logging.getLogger(__name__)
 
 
 class DeviceGaze:
@@ -93,8 +101,17 @@ def build_device_gaze(spec: GazeSpec, clock: Clock, ego_size_px: tuple[int, int]
 
     if spec.kind == "aria-replay":
         recording = aria.AriaRecording.find(spec.folder)
-        # a person trying it wants the gaze to go on: the recording loops
-        replay = aria.AriaGazeReplay.from_file(recording.gaze, speed=speed, loop=True)
+        # a person trying it wants the gaze to go on: the recording loops; with the MPS
+        # closed-loop trajectory in the folder, each sample is reprojected with the head pose
+        trajectory = recording.trajectory
+        if trajectory is not None and recording.gaze.suffix == ".jsonl":
+            try:  # a gaze.jsonl plays without the extra; reprojecting it needs the camera
+                aria.require_projectaria_tools()
+            except aria.MissingExtraError as exc:
+                log.warning("%s: the head trajectory is not used (%s)", spec, exc)
+                trajectory = None
+        replay = aria.AriaGazeReplay.from_file(recording.gaze, speed=speed, loop=True,
+                                               trajectory=trajectory)
         return DeviceGaze(replay, label=str(spec), from_size_px=replay.track.image_size_px,
                           to_size_px=ego_size_px)
     if spec.kind == "aria-stream":
@@ -156,3 +173,38 @@ class CameraFrames:
 
     def fps(self) -> dict[str, float | None]:
         return {"ego": None, "robot": round(self.streams["robot"].fps(self.wall_clock()), 1)}
+
+
+#: lets wall time pass while the real arm drives between viewpoints (tests replace it)
+_sleep = time.sleep
+
+
+def perceive_with_camera(camera: Any, robot: Any, scene: Any, robot_kind: str) -> Any:
+    """The look-around of a live session with a device camera on a real arm: the Franka
+    (``--robot franky:HOST``) carries the RealSense through the viewpoints
+    (:func:`glance_say_bt.devices.look_around.look_around`), and the tree's scene graph
+    (``scene``, the one the primitives hold) is replaced in place by what the camera saw
+    (:func:`~glance_say_bt.devices.look_around.perceived_scene`: poses, boxes and on/in
+    from the clouds, names from the ``--scene``). Returns the workspace, or ``None`` when
+    the camera is not carried by a real arm (``world``: the ideal arm does not move it;
+    ``franky-dry-run``: nor does the dry run), in which case the tree plans on
+    ``--scene``. ``RuntimeError`` with the reason when the look-around sees nothing (the
+    CLI says it and exits 2)."""
+    from glance_say_bt.devices.look_around import look_around, perceived_scene
+
+    if robot_kind != "franky":
+        log.info("--camera: the camera is not carried by a moving arm (--robot %s); the "
+                 "tree plans on --scene", robot_kind)
+        return None
+
+    def wait(dt_s: float) -> None:
+        _sleep(dt_s)
+        robot.step(dt_s)
+
+    try:
+        workspace = look_around(robot, camera, wait)
+    except ValueError as exc:  # the session cannot start on a table it did not see
+        raise RuntimeError(f"--camera: the robot's look-around failed: {exc}") from None
+    scene.replace_content(perceived_scene(workspace, scene))
+    log.info("--camera: the robot perceived %s", ", ".join(sorted(workspace.clouds)))
+    return workspace

@@ -31,7 +31,7 @@ from glance_say_bt.dialogue.audio import AudioError
 from glance_say_bt.dialogue.io import Utterance
 from glance_say_bt.intent.choice import make_intent
 from glance_say_bt.live.config import LiveConfig
-from glance_say_bt.live.devices import CameraFrames, build_device_gaze
+from glance_say_bt.live.devices import CameraFrames, build_device_gaze, perceive_with_camera
 from glance_say_bt.live.frames import LiveFrames
 from glance_say_bt.live.inputs import InputError, LiveDialogue, MouseGaze
 from glance_say_bt.live.microphone import Microphone
@@ -83,6 +83,7 @@ class LiveSession:
         self._errors_lock = threading.Lock()
         self._gaze_connected = True
         self.device_watch: Any = None  # a real robot's or camera's DeviceWatch
+        self.workspace: Any = None  # what a device camera's look-around perceived
         self.lagged = 0  # schedule restarts since the start (ticks that fell behind)
         self._lag_wall_s: deque[float] = deque(maxlen=100)
 
@@ -95,10 +96,11 @@ class LiveSession:
         cfg = self.config
         world = build_world(cfg)
         self.world = world
+        camera = self._open_camera(cfg, world)  # before the tree: it may perceive the scene
         clock = world.clock
         self.gaze = self._make_gaze(cfg, clock)
         self.dialogue = LiveDialogue(clock, speak=self._server_voice() if cfg.speak else None)
-        registry = builtin_registry()
+        registry = cfg.registry if cfg.registry is not None else builtin_registry()
         matcher = make_matcher(self._matcher or cfg.matcher, registry)
         recognizer = self._recognizer
         if recognizer is None:
@@ -117,7 +119,7 @@ class LiveSession:
         self.session.log_extras.append(lambda _session: self._drain_input_errors())
         self._visitor = py_trees.visitors.SnapshotVisitor()  # what ticked, for the page
         self.session.tree.visitors.append(self._visitor)
-        self._watch_devices(cfg, world)
+        self._watch_devices(cfg, world, camera)
         if world.twin is not None:
             self.frames = LiveFrames(world, ego_fps=cfg.ego_fps, robot_fps=cfg.robot_fps,
                                      robot_camera=cfg.robot_camera,
@@ -125,7 +127,21 @@ class LiveSession:
         self._publish()
         return self
 
-    def _watch_devices(self, cfg: LiveConfig, world: LiveWorld) -> None:
+    def _open_camera(self, cfg: LiveConfig, world: LiveWorld) -> Any:
+        """A device camera (``None`` for the world's own); on a real arm it looks around
+        first and the scene graph becomes what it saw (live.devices.perceive_with_camera)."""
+        if parse_camera(cfg.camera)[0] == "world":
+            return None
+        camera = build_camera(parse_camera(cfg.camera), world.clock)
+        try:
+            self.workspace = perceive_with_camera(camera, world.ctx.robot, world.ctx.scene,
+                                                  parse_robot(cfg.robot)[0])
+        except BaseException:
+            camera.close()
+            raise
+        return camera
+
+    def _watch_devices(self, cfg: LiveConfig, world: LiveWorld, camera: Any = None) -> None:
         """A real robot or camera: watched after every tick (a lost camera stops the arm,
         a robot's reflex or lost connection is said and logged); a camera is the robot
         view."""
@@ -134,8 +150,7 @@ class LiveSession:
         devices: dict[str, Any] = {}
         if parse_robot(cfg.robot)[0] != "world":
             devices["robot"] = world.ctx.robot
-        if parse_camera(cfg.camera)[0] != "world":
-            camera = build_camera(parse_camera(cfg.camera), world.clock)
+        if camera is not None:
             devices["camera"] = camera
             self.frames = CameraFrames(camera, robot_fps=cfg.robot_fps)
         if devices:

@@ -51,6 +51,44 @@ class GazeSpec:
 
 ROBOT_KINDS = ("world", "franky:HOST", "franky-dry-run")
 CAMERA_KINDS = ("world", "realsense", "realsense:SERIAL")
+#: ``--robot sim|kinematic`` name the world's own arm and so the world; ``--camera sim``
+#: the world's own cameras (the issue's spelling; ``world`` says the same for either world)
+ROBOT_WORLDS = ("sim", "kinematic")
+
+
+def resolve_world(world: str | None, robot: str | None, camera: str | None
+                  ) -> tuple[str, str, str]:
+    """``(world, robot, camera)`` from the command line's ``--world --robot --camera``,
+    any of them left out (``None``). ``--robot sim|kinematic`` picks the world; a real
+    device (franky, a RealSense) picks the kinematic world, where nothing simulates an arm
+    or a camera that the device would contradict. Raises ``ValueError`` naming the clash
+    (``--world sim --robot kinematic``, or the twin with a real device)."""
+    robot_text = "world" if robot is None else str(robot).strip()
+    camera_text = "world" if camera is None else str(camera).strip()
+    from_robot = robot_text if robot_text in ROBOT_WORLDS else None
+    if from_robot is not None:
+        robot_text = "world"
+    if camera_text == "sim":
+        camera_text = "world"
+    real = []
+    for name, text, parse, also in (("robot", robot_text, parse_robot, ROBOT_WORLDS),
+                                    ("camera", camera_text, parse_camera, ("sim",))):
+        try:
+            kind = parse(text)[0]
+        except ValueError:
+            kinds = ROBOT_KINDS if name == "robot" else CAMERA_KINDS
+            raise ValueError(f"--{name} must be one of {', '.join((*also, *kinds))}; got "
+                             f"{text!r}") from None
+        if kind != "world":
+            real.append(f"--{name} {text}")
+    if world is not None and from_robot is not None and world != from_robot:
+        raise ValueError(f"--world {world} and --robot {from_robot} name two worlds; give one")
+    if from_robot is not None and from_robot != "kinematic" and real:
+        raise ValueError(f"--robot {from_robot} is the twin's arm; {real[0]} is a real device, "
+                         "which needs the kinematic world (the twin simulates its own arm "
+                         "and cameras)")
+    chosen = world or from_robot or ("kinematic" if real else "sim")
+    return chosen, robot_text, camera_text
 
 
 def parse_robot(text: str) -> tuple[str, str | None]:

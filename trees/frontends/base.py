@@ -99,6 +99,9 @@ class FrontEnd:
     uses_gaze = True
     uses_speech = True
     shared_control: str = "off"
+    #: builds its interaction on the confirmation dialogue, so :meth:`interaction` also takes
+    #: ``confirm=`` (the protocol, :mod:`glance_say_bt.trees.confirm`) from ``build_root``
+    takes_confirm = False
 
     def interaction(
         self,

@@ -9,6 +9,7 @@ differ from it in their own modules.
 
 from __future__ import annotations
 
+from glance_say_bt.trees.confirm import DEFAULT_CONFIRM
 from glance_say_bt.trees.dialogue import confirmation_subtree
 from glance_say_bt.trees.frontends.base import FrontEnd
 
@@ -22,7 +23,9 @@ class OursFrontEnd(FrontEnd):
     name = "ours"
     label = "Glance-Say (ours)"
     shared_control = "continuous"
+    takes_confirm = True
 
-    def interaction(self, ctx, registry, matcher, dialogue, clock, shared_control):  # type: ignore[no-untyped-def]
+    def interaction(self, ctx, registry, matcher, dialogue, clock, shared_control,  # type: ignore[no-untyped-def]
+                    confirm=DEFAULT_CONFIRM):
         return confirmation_subtree(ctx, registry, matcher, dialogue, clock,
-                                    shared_control=shared_control)
+                                    shared_control=shared_control, confirm=confirm)

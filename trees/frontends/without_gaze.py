@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from glance_say_bt.trees.confirm import DEFAULT_CONFIRM
 from glance_say_bt.trees.dialogue import confirmation_subtree
 from glance_say_bt.trees.frontends.base import FrontEnd, StepGoal, UserView
 from glance_say_bt.trees.frontends.scene_lookup import scene_object
@@ -43,14 +44,16 @@ class WithoutGazeFrontEnd(FrontEnd):
     label = "w/o gaze"
     uses_gaze = False
     shared_control = "discrete"
+    takes_confirm = True
 
     def __init__(self) -> None:
         self._scene: SceneGraph | None = None
 
-    def interaction(self, ctx, registry, matcher, dialogue, clock, shared_control):  # type: ignore[no-untyped-def]
+    def interaction(self, ctx, registry, matcher, dialogue, clock, shared_control,  # type: ignore[no-untyped-def]
+                    confirm=DEFAULT_CONFIRM):
         self._scene = ctx.scene  # to name objects as the user sees them (utterance)
         return confirmation_subtree(ctx, registry, matcher, dialogue, clock,
-                                    shared_control=shared_control)
+                                    shared_control=shared_control, confirm=confirm)
 
     def user_gaze(self, view: UserView) -> str | None:
         return None
