@@ -7,6 +7,8 @@ of the kinematic ``standard`` table seen from where the camera is."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -99,3 +101,29 @@ def test_a_look_around_that_sees_nothing_is_said_and_exits_2(devices, tmp_path, 
     assert code == 2, out.out + out.err
     assert "look-around failed" in out.out and "no frame" in out.out
     assert "Traceback" not in out.out + out.err
+
+
+def test_the_hand_eye_calibration_is_what_the_look_around_uses(devices, tmp_path,
+                                                              monkeypatch) -> None:
+    """``hand_eye`` reaches the look-around as its ``tcp_T_camera`` (the fake camera renders
+    from wherever the look-around puts it, so the table alone cannot tell)."""
+    from glance_say_bt.devices import look_around as look_module
+
+    m = look_module.default_tcp_T_camera().as_matrix()
+    m[:3, 3] += m[:3, 2] * 0.03  # 3 cm further along the optical axis than the bracket
+    path = tmp_path / "hand_eye.json"
+    path.write_text(json.dumps(m.tolist()))
+    seen: list = []
+    real = look_module.look_around
+
+    def spy(robot, camera, wait, **kw):
+        seen.append(kw.get("tcp_T_camera"))
+        return real(robot, camera, wait, **kw)
+
+    monkeypatch.setattr(look_module, "look_around", spy)
+    config = LiveConfig(world="kinematic", matcher="keyword", robot="franky:172.16.0.2",
+                        camera="realsense:123", scene="standard", hand_eye=path)
+    live = live_session.LiveSession(config, recognizer=CountingRecognizer()).setup()
+    live.close()
+    assert len(seen) == 1 and seen[0] is not None
+    assert np.allclose(seen[0].as_matrix(), m, atol=1e-9)

@@ -82,6 +82,10 @@ def add_parsers(sub: Any) -> None:
                       help="the robot view: the world's (default; also written sim or world) "
                       "or a RealSense (the realsense extra; the kinematic world); losing it "
                       "stops the arm")
+    live.add_argument("--hand-eye", type=Path, default=None, metavar="FILE",
+                      help="the --camera's hand-eye calibration: JSON, a 4x4 tcp_T_camera "
+                      "in metres (docs/hardware.md); default the twin's bracket, a "
+                      "placeholder")
     add_intent_option(live)
     live.add_argument("--log", type=Path, default=DEFAULT_OUT / "live.jsonl", metavar="FILE",
                       help="the run log (default results/live.jsonl)")
@@ -105,6 +109,7 @@ def cmd_live(args: argparse.Namespace, console: Console) -> int:
                         robot_camera=args.robot_camera, matcher=args.matcher,
                         log_path=log_path, speak=args.speak, gaze=args.gaze,
                         gaze_speed=args.gaze_speed, robot=robot, camera=camera,
+                        hand_eye=args.hand_eye,
                         intent=getattr(args, "intent", None) or DEFAULT_INTENT,
                         registry=plugin_registry(getattr(args, "plugin", ())))
     try:

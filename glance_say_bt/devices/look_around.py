@@ -19,9 +19,11 @@ name, a label, the container flag and the colour word.
 
 from __future__ import annotations
 
+import json
 import logging
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -44,6 +46,43 @@ from glance_say_bt.topology.scene_graph import SceneGraph, SceneObject, Support
 log = logging.getLogger(__name__)
 
 TCP_FROM_HAND_M = 0.1034  # the Franka Hand's TCP past the flange (Desk's default)
+
+
+def load_hand_eye(path: str | Path) -> Pose:
+    """``tcp_T_camera`` from a hand-eye calibration file: JSON, either a 4×4 matrix (rows)
+    or ``{"tcp_T_camera": <4×4>}`` (what ``cv2.calibrateHandEye``'s rotation and translation
+    make, in metres, the TCP's frame to the camera's optical frame). ``ValueError`` naming the
+    file and what is wrong: a calibration that is not a rigid transform would put every
+    cloud somewhere else, so it is refused rather than used."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ValueError(f"--hand-eye {path}: cannot read it ({exc.strerror or exc})") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"--hand-eye {path}: not JSON (line {exc.lineno}: {exc.msg})") from None
+    if isinstance(data, dict):
+        if "tcp_T_camera" not in data:
+            raise ValueError(f"--hand-eye {path}: no \"tcp_T_camera\" key (a 4x4 matrix)")
+        data = data["tcp_T_camera"]
+    try:
+        m = np.asarray(data, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"--hand-eye {path}: tcp_T_camera must be a 4x4 matrix of numbers"
+                         ) from None
+    if m.shape != (4, 4) or not np.all(np.isfinite(m)):
+        raise ValueError(f"--hand-eye {path}: tcp_T_camera must be a 4x4 matrix of finite "
+                         f"numbers, got shape {m.shape}")
+    r = m[:3, :3]
+    if not np.allclose(m[3], [0.0, 0.0, 0.0, 1.0], atol=1e-6) \
+            or not np.allclose(r @ r.T, np.eye(3), atol=1e-4) or np.linalg.det(r) < 0:
+        raise ValueError(f"--hand-eye {path}: tcp_T_camera is not a rigid transform (its "
+                         "rotation must be orthonormal, its last row 0 0 0 1)")
+    if np.linalg.norm(m[:3, 3]) > 0.5:
+        raise ValueError(f"--hand-eye {path}: the camera is {np.linalg.norm(m[:3, 3]):.2f} m "
+                         "from the TCP; a hand-mounted camera is within 0.5 m (metres, "
+                         "not millimetres?)")
+    return Pose.from_matrix(m)
 
 
 def default_tcp_T_camera() -> Pose:
@@ -214,5 +253,5 @@ def perceived_scene(workspace: CameraWorkspace, hint: SceneGraph | None = None, 
     return graph
 
 
-__all__ = ["CameraWorkspace", "default_tcp_T_camera", "look_around", "match_to_scene",
-           "perceived_scene"]
+__all__ = ["CameraWorkspace", "default_tcp_T_camera", "load_hand_eye", "look_around",
+           "match_to_scene", "perceived_scene"]

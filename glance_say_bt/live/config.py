@@ -52,7 +52,10 @@ class LiveConfig:
     own arm), ``"franky:HOST"`` (a Franka through franky) or ``"franky-dry-run"`` (franky's
     motions logged, an ideal arm moved); ``camera``: ``"world"`` or ``"realsense[:SERIAL]"``
     (the robot view from a RealSense; its loss stops the arm). Devices need
-    ``world="kinematic"``: the tree then plans on ``scene``, the table as it was set up.
+    ``world="kinematic"``: the tree then plans on ``scene``, the table as it was set up, or
+    (a RealSense on a Franka) on what the arm's look-around saw. ``hand_eye``: that camera's
+    hand-eye calibration file (:func:`~glance_say_bt.devices.look_around.load_hand_eye`;
+    ``None``: the twin's bracket, a placeholder).
     ``intent``: the tree's intent estimator (``"sticky-glance"``, the paper's rule, or
     ``"sticky-glance+"``). ``registry``: the primitives the tree understands (``None``: the
     built-ins; ``live --plugin`` adds a designer's).
@@ -75,6 +78,7 @@ class LiveConfig:
     gaze_speed: float = 1.0
     robot: str = "world"
     camera: str = "world"
+    hand_eye: Path | None = None
     intent: str = "sticky-glance"
     registry: PrimitiveRegistry | None = field(default=None, compare=False)
 
@@ -106,6 +110,13 @@ class LiveConfig:
                 raise ValueError(f"LiveConfig: --{name} {getattr(self, name)} drives a real "
                                  "device, which needs --world kinematic (the twin has its "
                                  "own simulated arm and cameras)")
+        if self.hand_eye is not None:
+            if parse_camera(self.camera)[0] == "world":
+                raise ValueError("LiveConfig: --hand-eye calibrates a device camera; give "
+                                 "--camera realsense[:SERIAL] too")
+            from glance_say_bt.devices.look_around import load_hand_eye
+
+            load_hand_eye(self.hand_eye)  # ValueError naming the file and the fault
         speed = self.gaze_speed
         if isinstance(speed, bool) or not isinstance(speed, (int, float)) \
                 or not math.isfinite(speed) or not 0 < speed <= 100:

@@ -179,7 +179,8 @@ class CameraFrames:
 _sleep = time.sleep
 
 
-def perceive_with_camera(camera: Any, robot: Any, scene: Any, robot_kind: str) -> Any:
+def perceive_with_camera(camera: Any, robot: Any, scene: Any, robot_kind: str, *,
+                         hand_eye: Any = None) -> Any:
     """The look-around of a live session with a device camera on a real arm: the Franka
     (``--robot franky:HOST``) carries the RealSense through the viewpoints
     (:func:`glance_say_bt.devices.look_around.look_around`), and the tree's scene graph
@@ -188,9 +189,10 @@ def perceive_with_camera(camera: Any, robot: Any, scene: Any, robot_kind: str) -
     from the clouds, names from the ``--scene``). Returns the workspace, or ``None`` when
     the camera is not carried by a real arm (``world``: the ideal arm does not move it;
     ``franky-dry-run``: nor does the dry run), in which case the tree plans on
-    ``--scene``. ``RuntimeError`` with the reason when the look-around sees nothing (the
-    CLI says it and exits 2)."""
-    from glance_say_bt.devices.look_around import look_around, perceived_scene
+    ``--scene``. ``hand_eye``: the camera's hand-eye calibration file (``--hand-eye``;
+    ``None``: the twin's bracket). ``RuntimeError`` with the reason when the look-around
+    sees nothing (the CLI says it and exits 2)."""
+    from glance_say_bt.devices.look_around import load_hand_eye, look_around, perceived_scene
 
     if robot_kind != "franky":
         log.info("--camera: the camera is not carried by a moving arm (--robot %s); the "
@@ -202,7 +204,8 @@ def perceive_with_camera(camera: Any, robot: Any, scene: Any, robot_kind: str) -
         robot.step(dt_s)
 
     try:
-        workspace = look_around(robot, camera, wait)
+        tcp_T_camera = load_hand_eye(hand_eye) if hand_eye is not None else None
+        workspace = look_around(robot, camera, wait, tcp_T_camera=tcp_T_camera)
     except ValueError as exc:  # the session cannot start on a table it did not see
         raise RuntimeError(f"--camera: the robot's look-around failed: {exc}") from None
     scene.replace_content(perceived_scene(workspace, scene))

@@ -135,7 +135,8 @@ class LiveSession:
         camera = build_camera(parse_camera(cfg.camera), world.clock)
         try:
             self.workspace = perceive_with_camera(camera, world.ctx.robot, world.ctx.scene,
-                                                  parse_robot(cfg.robot)[0])
+                                                  parse_robot(cfg.robot)[0],
+                                                  hand_eye=cfg.hand_eye)
         except BaseException:
             camera.close()
             raise
