@@ -1,6 +1,6 @@
-"""`glance-say bench tasks --quick`: every interaction method plays a quick S3, S4 and S4-grid
-task end to end in the MuJoCo twin, judged from the physics, and the HTML report holds every
-table."""
+"""`glance-say bench tasks --quick`: every interaction method plays a quick S3, S4 (both suite
+variants) and S4-grid task end to end in the MuJoCo twin, judged from the physics, and the
+HTML report holds every table."""
 
 from __future__ import annotations
 
@@ -54,9 +54,11 @@ def test_every_method_runs_a_quick_s3_s4_episode_judged_from_the_physics(quick_r
     runs = result["runs"]
     assert not result["errors"], result["errors"]
     for method in bench_tasks.MAIN_METHODS:
-        for suite in bench_tasks.MAIN_SUITES:
-            mine = [r for r in runs if r["method"] == method and r["suite"] == suite]
-            assert mine, (method, suite)
+        for suite, variant in ((s, v) for s in bench_tasks.MAIN_SUITES
+                               for v in bench_tasks.VARIANTS):
+            mine = [r for r in runs if r["method"] == method and r["suite"] == suite
+                    and r["variant"] == variant]
+            assert mine, (method, suite, variant)
             for run in mine:
                 assert run["steps"], run
                 # every step carries the judge's reading of the physics, in words
@@ -70,12 +72,16 @@ def test_every_method_runs_a_quick_s3_s4_episode_judged_from_the_physics(quick_r
     ours = [r for r in runs if r["method"] == "ours" and r["shared_control"] is None]
     assert ours and all(r["success"] for r in ours), [s["why"] for r in ours for s in r["steps"]]
     saved = json.loads((out / "tasks.json").read_text())
-    assert set(saved["tables"]) == set(result["tables"]) and len(saved["tables"]) == 4
+    # a completeness and a paired table per suite variant, the modality and shared-control
+    assert set(saved["tables"]) == set(result["tables"]) and len(saved["tables"]) == 6
     assert saved["model_latency_s"] == 1.5
-    pairs = saved["tables"]["Paired with ours: the same task, seed and step"]["rows"]
-    assert {(r[0], r[1]) for r in pairs} == {(make_frontend(m).label, s.upper())
-                                            for m in bench_tasks.MAIN_METHODS if m != "ours"
-                                            for s in bench_tasks.MAIN_SUITES}
+    assert saved["confirm"] == "paper" and saved["suite_variants"] == ["gaze", "named"]
+    for suffix in ("", " (gaze-dependent suites)"):
+        title = f"Paired with ours: the same task, seed and step{suffix}"
+        pairs = saved["tables"][title]["rows"]
+        assert {(r[0], r[1]) for r in pairs} == {(make_frontend(m).label, s.upper())
+                                                for m in bench_tasks.MAIN_METHODS if m != "ours"
+                                                for s in bench_tasks.MAIN_SUITES}
     assert (out / "tasks.png").stat().st_size > 10_000
 
 

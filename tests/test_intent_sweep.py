@@ -170,3 +170,53 @@ def test_the_lag_axis_puts_both_models_eyes_behind_the_target(model):
                               for s in range(2)]))
 
     assert behind(0.3) - behind(0.0) == pytest.approx(10.0 * 0.3, abs=1.0)
+
+
+# --------------------------------------------------------------------------- standing
+def _result(per_seed: dict[str, list[list[float]]]) -> dict:
+    """A sweep result by hand: one axis, one model, one point per list entry; the same
+    per-seed values for tracking and selection."""
+    rows = {name: [{"tracking_rate": {"mean": float(np.mean(v))},
+                    "selection_accuracy": {"mean": float(np.mean(v))},
+                    "per_seed": {"tracking_rate": v, "selection_accuracy": v}} for v in pts]
+            for name, pts in per_seed.items()}
+    n_points = len(next(iter(per_seed.values())))
+    return {"config": {"methods": list(per_seed)},
+            "axes": {"noise": {"points": [float(i) for i in range(n_points)],
+                               "models": {"gaze": rows}}}}
+
+
+def test_standing_pairs_the_method_with_the_best_baseline_and_grades_it():
+    result = _result({
+        "sticky-glance+": [[0.9, 0.9, 0.9], [0.80, 0.90, 0.70], [0.5, 0.5, 0.5]],
+        "knn": [[0.8, 0.8, 0.8], [0.82, 0.91, 0.74], [0.9, 0.9, 0.9]],
+        "fixation (paper)": [[0.85, 0.85, 0.85], [0.5, 0.5, 0.5], [0.95, 0.96, 0.94]],
+        "sticky-glance": [[1.0, 1.0, 1.0]] * 3,  # not a baseline: never the rival
+    })
+    st = sweep.standing(result)
+    cells = [c for c in st["cells"] if c["metric"] == "tracking"]
+    assert [c["best"] for c in cells] == ["fixation (paper)", "knn", "fixation (paper)"]
+    assert [c["verdict"] for c in cells] == ["above", "tie", "below"]
+    assert cells[1]["diff"] == pytest.approx(np.mean([-0.02, -0.01, -0.04]))
+    assert cells[1]["half_width"] > abs(cells[1]["diff"])
+    table = sweep.standing_table(st)
+    assert table.rows[0][2:5] == ["1", "1", "1"]
+    assert "BELOW" in table.rows[0][5] and "knn" in table.rows[0][5]
+
+
+def test_standing_needs_the_method_and_a_baseline():
+    assert sweep.standing(_result({"knn": [[0.5, 0.6]]})) is None
+    assert sweep.standing(_result({"sticky-glance+": [[0.5, 0.6]]})) is None
+
+
+def test_a_sweep_keeps_each_seeds_value_for_the_paired_comparison():
+    cfg = replace(TINY, methods=("knn", "sticky-glance+"), axes=("lag",))
+    result = sweep.run(cfg, sweep.local_executor)
+    for cells in result["axes"]["lag"]["models"]["gaze"].values():
+        for c in cells:
+            vals = c["per_seed"]["selection_accuracy"]
+            assert len(vals) == len(cfg.seeds)
+            assert np.mean(vals) == pytest.approx(c["selection_accuracy"]["mean"])
+    st = sweep.standing(result)
+    assert {c["best"] for c in st["cells"]} == {"knn"}
+    assert len(st["cells"]) == 2 * len(sweep.MODELS) * len(cfg.points("lag"))

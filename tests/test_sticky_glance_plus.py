@@ -335,3 +335,112 @@ def test_samples_after_the_saccade_leave_the_reaction_time_out() -> None:
              if o.samples_after_saccade is not None]
     assert pairs and all(after <= total for total, after in pairs)
     assert np.median([t - a for t, a in pairs]) >= 2
+
+
+# --------------------------------------------------------------------------- what the sweep broke
+def _noisy_dwell(rng, centre, sigma_px, n):
+    return [(centre[0] + dx, centre[1] + dy) for dx, dy in rng.normal(0.0, sigma_px, (n, 2))]
+
+
+@pytest.mark.parametrize("sigma_px", [12.8, 25.6, 32.0])
+def test_the_noise_estimate_follows_the_tracker_also_in_pursuit(sigma_px) -> None:
+    """Fix 5 (adaptive noise): σ is estimated from the gaze's steps in the frame of the
+    object nearest it, so a 10 °/s pursuit (13 px/sample) is not read as noise."""
+    rng = np.random.default_rng(4)
+    still, moving = StickyGlancePlus(), StickyGlancePlus()
+    for i, (g, h) in enumerate(zip(_noisy_dwell(rng, (500, 500), sigma_px, 60),
+                                   _noisy_dwell(rng, (0, 0), sigma_px, 60), strict=True)):
+        still.update(g, {"cup": Ellipse(500, 500, 22, 17)})
+        car = Ellipse(200 + 13.0 * i, 400, 22, 17)
+        moving.update((car.cx + h[0], car.cy + h[1]), {"car": car})
+    for est in (still, moving):
+        assert est.noise_estimate_px == pytest.approx(sigma_px, rel=0.25)
+    fixed = StickyGlancePlus(adapt_noise=False)
+    for g in _noisy_dwell(rng, (500, 500), 32.0, 40):
+        fixed.update(g, {"cup": Ellipse(500, 500, 22, 17)})
+    assert fixed.noise_estimate_px == fixed.noise_px
+    quiet = StickyGlancePlus()
+    for g in _noisy_dwell(rng, (500, 500), 2.0, 40):
+        quiet.update(g, {"cup": Ellipse(500, 500, 22, 17)})
+    assert quiet.noise_estimate_px == quiet.noise_px  # never below the stated floor
+
+
+def test_under_heavy_noise_a_dwell_holds_its_object() -> None:
+    """Fix 5: 2.5° of noise (32 px) on a 22 × 17 px block between two neighbours. Outlines
+    grown by the measured σ and the gaze averaged in each object's frame keep the block the
+    target for most of the dwell; with σ fixed at 0.7° it is lost most of the time."""
+    objs = {"left": Ellipse(430, 500, 22, 17), "mid": Ellipse(500, 500, 22, 17),
+            "right": Ellipse(570, 500, 22, 17)}
+    held = {"adaptive": [], "fixed": [], "paper": []}
+    for seed in range(5):
+        stream = _noisy_dwell(np.random.default_rng(seed), (500, 500), 32.0, 40)
+        for name, est in (("adaptive", StickyGlancePlus()),
+                          ("fixed", StickyGlancePlus(adapt_noise=False, smooth_max=1)),
+                          ("paper", StickyGlance())):
+            targets = _run(est, [(g, objs) for g in stream])
+            held[name].append(np.mean([t == "mid" for t in targets[10:]]))
+    assert np.mean(held["adaptive"]) > 0.8
+    assert np.mean(held["fixed"]) < 0.6 and np.mean(held["paper"]) < 0.6
+
+
+def test_a_lagging_pursuit_still_reads_as_a_dwell() -> None:
+    """Fix 6 (pursuit lag): the eye trails a car moving 13 px/sample by 3 samples (39 px,
+    beyond its 20 px outline grown by the noise). The car's outline swept back along its
+    motion (at most ``max_lag_px``) still holds the gaze; without the sweep the car is lost
+    (each sample reads as a leaving). The paper's rule keeps it here: it has no leaving
+    outside the outline, only the trends, which stay level."""
+
+    def frames():
+        for i in range(20):
+            car = Ellipse(300.0 + 13.0 * i, 400, 20, 20)
+            bus = Ellipse(300, 600, 20, 20)
+            yield (car.cx - 39.0, 401.0 + (i % 3)), {"car": car, "bus": bus}
+
+    def held(est) -> float:
+        return float(np.mean([t == "car" for t in _run(est, list(frames()))[5:]]))
+
+    assert held(StickyGlancePlus()) == 1.0
+    assert held(StickyGlancePlus(max_lag_samples=0.0)) < 0.5
+
+
+def test_a_calibration_bias_is_measured_on_still_objects_and_read_out() -> None:
+    """Fix 7 (calibration bias): the tracker reads 30 px (2.3°) right of where the eye looks
+    at each of three blocks in turn. The median offset from the nearest still object's
+    centre is the bias; read less it, the second round's targets are all right. Without it
+    (``bias_window=0``) the neighbour to the right takes over part of each dwell; the paper's
+    rule loses most of them."""
+    objs = {"left": Ellipse(430, 500, 22, 17), "mid": Ellipse(500, 500, 22, 17),
+            "right": Ellipse(570, 500, 22, 17)}
+
+    def held(make) -> float:
+        scores = []
+        for seed in range(5):
+            rng = np.random.default_rng(seed)
+            est, hits = make(), []
+            for _ in range(2):
+                for key in objs:
+                    for dx, dy in rng.normal(0.0, 6.0, (15, 2)):
+                        est.update((objs[key].cx + 30.0 + dx, objs[key].cy + dy), objs)
+                        hits.append(est.target == key)
+            scores.append(np.mean(hits[45:]))  # the second round
+        return float(np.mean(scores))
+
+    assert held(StickyGlancePlus) > 0.99
+    assert held(lambda: StickyGlancePlus(bias_window=0)) < 0.95
+    assert held(StickyGlance) < 0.5
+
+
+def test_the_lag_matchings_reach_follows_the_measured_lag() -> None:
+    """Fix 6: the reach is the lag the gaze shows on the committed target plus a margin — a
+    pursuit without lag keeps it short (a long reach costs tracking), a 3-sample lag
+    stretches it to its cap."""
+    def reach(behind_samples: float) -> float:
+        est = StickyGlancePlus()
+        for i in range(30):
+            car = Ellipse(300.0 + 13.0 * i, 400, 20, 20)
+            est.update((car.cx - 13.0 * behind_samples, 401.0 + (i % 3)), {"car": car})
+        return est.lag_reach_samples
+
+    assert reach(0.0) == pytest.approx(0.5, abs=0.1)
+    assert reach(3.0) == pytest.approx(3.0)
+    assert StickyGlancePlus(lag_margin=None).lag_reach_samples == 3.0

@@ -17,11 +17,28 @@ FIXED = UserParams(look_s=LogNormal(0.4), speech_onset_s=LogNormal(0.5),
 VIEW = {"cup": Ellipse(100, 100, 20, 20), "bowl": Ellipse(300, 120, 30, 20)}
 
 
+class _Table:
+    """The world the user sees: objects by id (label, colour, xy), a gripper the test moves."""
+
+    def __init__(self, objects: dict[str, tuple[str, str, float, float]] | None = None) -> None:
+        self.objects = objects or {"cup": ("cup", "red", 0.5, 0.0),
+                                   "bowl": ("bowl", "blue", 0.5, 0.3),
+                                   "plate": ("plate", "white", 0.4, -0.2)}
+        self.tcp = (0.3, 0.0, 0.5)
+        self.held: str | None = None
+
+    def view(self) -> WorldView:
+        return WorldView(lambda o: (*self.objects[o][2:], 0.02) if o in self.objects else None,
+                         lambda: self.tcp, lambda: self.held, lambda: None,
+                         lambda o: self.objects[o][0] if o in self.objects else o,
+                         objects=lambda: tuple(self.objects), radius_m=lambda o: 0.03,
+                         colour=lambda o: self.objects[o][1] if o in self.objects else None)
+
+
 def _user(frontend: FrontEnd | None = None, params: UserParams = FIXED,
-          offered: tuple[str, ...] = ("cup", "bowl")) -> tuple[SimulatedUser, FakeClock]:
+          table: _Table | None = None) -> tuple[SimulatedUser, FakeClock]:
     clock = FakeClock()
-    world = WorldView(lambda o: (0.0, 0.0, 0.0), lambda: (0.0, 0.0, 0.5), lambda: None,
-                      lambda: offered, lambda: None, lambda o: o)
+    world = (table or _Table()).view()
     return SimulatedUser(clock, frontend or OursFrontEnd(), world,
                          np.random.default_rng(0), params), clock
 
@@ -78,13 +95,15 @@ def test_the_eyes_move_to_the_destination_before_a_deictic_there() -> None:
     assert user.gaze(clock.now_s(), VIEW) == (300.0, 120.0)
 
 
-@pytest.mark.parametrize(("offered", "answer"), [(("cup", "bowl"), "yes"),
-                                                 (("cup", "plate"), "no"),
-                                                 (("bowl", "cup"), "no")])
-def test_confirmations_are_answered_truthfully(offered: tuple[str, ...], answer: str) -> None:
-    user, clock = _user(offered=offered)
+@pytest.mark.parametrize(("question", "answer"), [
+    ("Shall I pour the cup into the bowl?", "yes"),
+    ("Shall I pour the cup into the plate?", "no"),  # the wrong destination, heard
+    ("Shall I pour the bowl into the cup?", "no")])
+def test_confirmations_are_judged_from_the_words_where_they_name_the_only_one(
+        question: str, answer: str) -> None:
+    user, clock = _user()
     user.begin_step(StepGoal("pour", ("cup", "bowl"), "pour the cup into the bowl"))
-    user.say("Shall I pour the cup into the bowl?")
+    user.say(question)
     heard = [u for _, u in _run(user, clock, 5.0) if u.text in ("yes", "no")]
     assert [u.text for u in heard] == [answer]
 

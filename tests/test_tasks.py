@@ -22,11 +22,11 @@ from glance_say_bt.spatial import Pose
 
 
 # --- shipped suites ----------------------------------------------------------------------
-def test_the_three_suites_ship() -> None:
-    assert task_suites() == ["s3", "s4", "s4_grid"]
+def test_the_five_suites_ship() -> None:
+    assert task_suites() == ["s3", "s3_gaze", "s4", "s4_gaze", "s4_grid"]
 
 
-@pytest.mark.parametrize("name", ["s3", "s4", "s4_grid"])
+@pytest.mark.parametrize("name", ["s3", "s4", "s4_grid", "s3_gaze", "s4_gaze"])
 def test_every_task_resolves_for_seeds_0_to_4(name: str) -> None:
     suite = load_tasks(name)
     assert suite.name == name and suite.tasks

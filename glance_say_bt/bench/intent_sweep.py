@@ -20,6 +20,10 @@ number depends only on the seeds, never on how Ray schedules the units; results 
 in the units' order before they are summed. All methods see the same episodes (a paired
 comparison).
 
+It ends with where :data:`CHALLENGER` (sticky-glance+) stands against the best baseline at
+each point (:func:`standing`: paired over seeds, a Student-t interval), so "at or above
+every baseline" is a measured statement with its uncertainty, not a reading of the tables.
+
 Ray (the ``ray`` install extra) is imported only here, only for a sweep; ``executor="local"``
 runs the same units in-process (the tests' fast path, and ``--no-ray``).
 """
@@ -126,7 +130,7 @@ class SweepConfig:
 
     @classmethod
     def default(cls) -> SweepConfig:
-        """3 seeds: 46 points × 2 models × 3 seeds = 276 units, 339 CPU-s measured with the
+        """3 seeds: 46 points × 2 models × 3 seeds = 276 units, 388 CPU-s measured with the
         14 methods of bench intent (the 90 Hz points cost ~9× a 10 Hz one): ≈ 3 min on 2
         cores with Ray's start-up, under the guide's 5 minutes for a bench."""
         return cls(seeds=tuple(range(3)))
@@ -393,7 +397,91 @@ def _cell(p: dict[str, list]) -> dict[str, Any]:
         "tracking_rate": MeanStd.of(p["tracking"]).as_json(),
         "selection_accuracy": MeanStd.of(p["selection"]).as_json(),
         "samples_median": float(np.median(samples)) if samples.size else None,
+        # one value per seed, in the seeds' order: what the paired comparison needs
+        "per_seed": {"tracking_rate": [_finite(v) for v in p["tracking"]],
+                     "selection_accuracy": [_finite(v) for v in p["selection"]]},
     }
+
+
+def _finite(v: float) -> float | None:
+    return float(v) if v is not None and math.isfinite(v) else None
+
+
+# --------------------------------------------------------------------------- standing
+#: the method the sweep holds against every baseline, and the confidence of its intervals
+CHALLENGER, CONFIDENCE = "sticky-glance+", 0.95
+_METRICS = (("tracking_rate", "tracking"), ("selection_accuracy", "selection"))
+
+
+def _baselines(methods: Sequence[str]) -> list[str]:
+    from glance_say_bt.bench.intent import method_config
+
+    return [m for m in methods if method_config(m) in ("tuned", "paper")]
+
+
+def standing(result: dict[str, Any], method: str = CHALLENGER,
+             confidence: float = CONFIDENCE) -> dict[str, Any] | None:
+    """``method`` against the best baseline (tuned or as in the paper, the best mean at that
+    point) at every point, model and metric: the paired difference over seeds, its mean and
+    the half-width of its two-sided Student-t interval. ``above``: the mean difference is
+    ≥ 0; ``tie``: below 0 but the interval reaches 0; ``below``: the interval is below 0
+    (with one seed there is no interval: below means below). ``None`` when ``method`` or
+    every baseline was left out of the sweep."""
+    from scipy import stats
+
+    methods = result["config"]["methods"]
+    rivals = _baselines(methods)
+    if method not in methods or not rivals:
+        return None
+    cells = []
+    for axis, a in result["axes"].items():
+        for model, rows in a["models"].items():
+            for i, value in enumerate(a["points"]):
+                for key, short in _METRICS:
+                    best = max(rivals, key=lambda r, i=i, key=key: _mean(rows[r][i][key]))
+                    ours = rows[method][i]["per_seed"][key]
+                    theirs = rows[best][i]["per_seed"][key]
+                    diff = np.array([o - t for o, t in zip(ours, theirs, strict=True)
+                                     if o is not None and t is not None], dtype=float)
+                    if diff.size == 0:
+                        continue
+                    mean = float(diff.mean())
+                    half = (float(stats.t.ppf(0.5 + confidence / 2, diff.size - 1)
+                                  * diff.std(ddof=1) / math.sqrt(diff.size))
+                            if diff.size > 1 else None)
+                    verdict = ("above" if mean >= 0 else
+                               "tie" if half is not None and mean + half >= 0 else "below")
+                    cells.append({"model": model, "axis": axis, "value": value,
+                                  "metric": short, "best": best, "diff": mean,
+                                  "half_width": half, "n": int(diff.size), "verdict": verdict})
+    return {"method": method, "confidence": confidence, "cells": cells}
+
+
+def standing_table(st: dict[str, Any]) -> ResultTable:
+    """How many points ``method`` is above, tied with and below the best baseline, per model
+    and metric, and every point where it is not above."""
+    table = ResultTable(
+        title=f"{st['method']} against the best baseline at each point (paired over seeds, "
+        f"{st['confidence']:.0%} interval)",
+        columns=["model", "metric", "above", "tie", "below", "not above: axis value "
+                 "(best baseline) difference ± half-width"],
+        caption="above: mean difference ≥ 0; tie: below 0, the interval reaching 0; below: "
+        "the interval below 0. Best baseline: the highest mean at that point, tuned or as "
+        "in the paper",
+    )
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for c in st["cells"]:
+        groups.setdefault((c["model"], c["metric"]), []).append(c)
+    for (model, metric), cells in groups.items():
+        count = {v: sum(c["verdict"] == v for c in cells) for v in ("above", "tie", "below")}
+        behind = "; ".join(
+            f"{c['axis']} {c['value']:g} ({c['best']}) {c['diff']:+.3f}"
+            + ("" if c["half_width"] is None else f" ± {c['half_width']:.3f}")
+            + ("" if c["verdict"] == "tie" else " BELOW")
+            for c in cells if c["verdict"] != "above") or "—"
+        table.add(model, metric, str(count["above"]), str(count["tie"]), str(count["below"]),
+                  behind)
+    return table
 
 
 def _mean(value: dict[str, Any]) -> float:
@@ -485,6 +573,9 @@ def main(*, quick: bool, out_dir: Path, n_seeds: int | None = None,
     result["executor"] = ("ray " + (ray_address or "local")) if use_ray else "local"
     for axis in cfg.axes:
         axis_table(result, axis).render(console)
+    result["standing"] = standing(result)
+    if result["standing"] is not None:
+        standing_table(result["standing"]).render(console)
     json_path = write_json(out_dir, "intent_sweep", result)
     pngs = [plot_axis(result, axis, out_dir / f"intent_sweep_{axis}.png") for axis in cfg.axes]
     console.print(f"{result['config']['units']} units: {result['cpu_s']['total']:.0f} CPU-s "

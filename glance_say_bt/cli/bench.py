@@ -25,6 +25,7 @@ from glance_say_bt.cli.common import (
     with_checks,
 )
 from glance_say_bt.cli.demo import add_intent_option
+from glance_say_bt.cli.plugins import add_plugin_option, plugin_registry
 
 #: benches whose module's ``run(quick=, out_dir=, console=)`` is the whole command
 _SIMPLE_BENCHES = {
@@ -259,7 +260,8 @@ def _add_tasks(bench_sub: Any) -> None:
         "S4-grid and the shared-control ablation; writes DIR/tasks.json and DIR/tasks.png "
         "(`glance-say report DIR` makes an HTML page of them).",
     )
-    _add_bench_common(tasks_p, "CI-sized run: one task per suite, one seed, every method")
+    _add_bench_common(tasks_p, "CI-sized run: one task per suite and variant, one seed, "
+                      "every method")
     tasks_p.add_argument("--seeds", type=int, default=None, metavar="N",
                          help="layout seeds (default 2; 1 with --quick)")
     tasks_p.add_argument("--methods", default=None, metavar="A,B",
@@ -267,8 +269,21 @@ def _add_tasks(bench_sub: Any) -> None:
                          "mr_gui, glance_gaze, freeview, without_gaze, without_speech "
                          "(--intent picks the estimator of those that run sticky-glance)")
     tasks_p.add_argument("--full", action="store_true",
-                         help="every task of every suite for every seed (default: a rotating "
-                         "share per seed, to fit 10 minutes on 2 cores)")
+                         help="every task of every suite for every seed and every method, "
+                         "FreeView too (default: one task per suite, variant and seed, "
+                         "rotating, without FreeView, to fit 5 minutes on 2 cores)")
+    tasks_p.add_argument("--suite-variant", choices=("gaze", "named", "both"), default="both",
+                         help="S3/S4 suites: gaze-dependent (look-alikes, pointing words, "
+                         "shared class names), named (unique objects named), or both "
+                         "(default), a table each")
+    tasks_p.add_argument("--confirm", choices=("paper", "none", "while-moving"),
+                         default="paper",
+                         help="the confirmation protocol: paper (default: reach the target, "
+                         "pause, ask), none (act on the first inference, the paper's Table "
+                         "III) or while-moving (ask as the arm sets off)")
+    tasks_p.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                         help="play the runs on Ray (the 'ray' extra): a local Ray without "
+                         "ADDRESS, else the cluster at ADDRESS")
     tasks_p.add_argument("--speech", choices=("text", "audio"), default="text",
                          help="how the simulated user's words reach the robot: text with word "
                          "times (default), or espeak-ng audio through pocketsphinx")
@@ -333,15 +348,23 @@ def _add_soak(bench_sub: Any) -> None:
 def _add_language(bench_sub: Any) -> None:
     from glance_say_bt.bench import language
 
-    language.add_arguments(
-        bench_sub.add_parser(
-            "language",
-            help="command understanding and speech recognition on the shipped test set",
-            description="Primitive accuracy (put vs pour called out), the ambiguity flag, "
-            "latency per utterance, and word error rate and real-time factor of the "
-            "recognisers on espeak-ng renderings.",
-        )
+    language_p = bench_sub.add_parser(
+        "language",
+        help="command understanding and speech recognition on the shipped test set",
+        description="Primitive accuracy (put vs pour called out), the ambiguity flag, "
+        "latency per utterance, and word error rate and real-time factor of the "
+        "recognisers on espeak-ng renderings.",
     )
+    language.add_arguments(language_p)
+    add_plugin_option(language_p)  # a designer's primitives, for a --data set that uses them
+    language_p.set_defaults(handler=functools.partial(
+        _with_registry, language_p.get_default("handler")))
+
+
+def _with_registry(handler: Any, args: argparse.Namespace, console: Console) -> int:
+    """``handler`` with ``args.registry``: the built-in primitives plus the plugins'."""
+    args.registry = plugin_registry(args.plugin)
+    return int(handler(args, console))
 
 
 def _add_live(bench_sub: Any) -> None:
@@ -544,7 +567,8 @@ def _cmd_bench_tasks(args: argparse.Namespace, console: Console) -> int:
     tasks.run(quick=args.quick, out_dir=args.out, console=console, seeds=args.seeds,
               methods=methods, jobs=args.jobs, full=args.full, speech=args.speech,
               perception=args.perception, model_latency_s=args.model_latency,
-              intent=args.intent)
+              intent=args.intent, variant=args.suite_variant, confirm=args.confirm,
+              ray_address=args.ray)
     return 0
 
 

@@ -35,6 +35,7 @@ from glance_say_bt.robot.backend import RobotBackend
 from glance_say_bt.topology.scene_graph import SceneGraph
 
 if TYPE_CHECKING:
+    from glance_say_bt.registry import PrimitiveRegistry
     from glance_say_bt.sim.twin import SimTwin
 
 WorldKind = Literal["kinematic", "sim"]
@@ -448,6 +449,7 @@ def start(
     voice: bool = False,
     perception: str | None = None,
     intent: str | None = None,
+    registry: PrimitiveRegistry | None = None,
 ) -> ScenarioRun:
     """Build the world, the simulated user and the root tree for a scenario.
 
@@ -465,7 +467,8 @@ def start(
     ByteTrack, and an alignment leaf maps the user's tracks to the robot's objects
     (textured table and walls; implies ``cameras``); ``"given"`` — the ego ellipses are
     projected from the world's state (ground truth, for tests and benches that ask for
-    it); ``None``: :func:`resolve_perception`.
+    it); ``None``: :func:`resolve_perception`. ``registry``: the primitives the tree
+    understands (default: the built-ins; the CLI adds a designer's plugins).
     """
     from glance_say_bt.perception.projection import EgoView
     from glance_say_bt.robot.kinematic import KinematicRobot
@@ -508,7 +511,7 @@ def start(
         if dialogue is not None
         else ScriptedDialogue(clock, script=scenario.script, replies=scenario.replies)
     )
-    heard_by_tree = voiced_dialogue(talk, graph) if voice else talk
+    heard_by_tree = voiced_dialogue(talk, graph, registry) if voice else talk
     session = Session.create(
         ctx,
         heard_by_tree,
@@ -521,6 +524,7 @@ def start(
         robot_view=workspace,
         aligner=ego_aligner() if workspace is not None else None,
         estimator=make_intent(intent),
+        registry=registry,
     )
     run_ = ScenarioRun(
         scenario, session, user, talk, initial,
@@ -554,7 +558,8 @@ def ego_aligner() -> Any:
     return make()
 
 
-def voiced_dialogue(talk: Any, scene: SceneGraph) -> Any:
+def voiced_dialogue(talk: Any, scene: SceneGraph,
+                    registry: PrimitiveRegistry | None = None) -> Any:
     """The user's lines through espeak-ng and pocketsphinx (the whole audio path), the
     recogniser's grammar built from the registry and the scene's names."""
     from glance_say_bt.dialogue.grammar import scene_vocabulary
@@ -566,7 +571,8 @@ def voiced_dialogue(talk: Any, scene: SceneGraph) -> Any:
     if not espeak_available():
         raise ValueError("--voice needs espeak-ng to speak the user's lines: "
                          "apt-get install espeak-ng")
-    recognizer = PocketSphinxRecognizer(builtin_registry(), vocabulary=scene_vocabulary(scene))
+    recognizer = PocketSphinxRecognizer(registry if registry is not None else builtin_registry(),
+                                        vocabulary=scene_vocabulary(scene))
     return VoicedDialogue(talk, recognizer)
 
 

@@ -82,7 +82,7 @@ def run_task(task: Task, seed: int = 0, *, method: FrontEnd | str = "ours",
              user: UserParams | None = None, rate_hz: float = 20.0,
              step_timeout_s: float = STEP_TIMEOUT_S,
              shared_control: str | None = None, perception: str = "given",
-             intent: str | None = None) -> TaskResult:
+             intent: str | None = None, confirm: str = "paper") -> TaskResult:
     """Run every step of ``task`` on the layout of ``seed`` with front-end ``method`` and the
     simulated ``user`` (default :class:`UserParams`); a step that does not end within
     ``step_timeout_s`` fails with that reason and ends the task (the arm is stopped).
@@ -91,15 +91,19 @@ def run_task(task: Task, seed: int = 0, *, method: FrontEnd | str = "ours",
     ``"perceived"`` (the robot looks around first and the tree works on what its perception
     found, as ``glance-say demo`` does; needs rendering). ``intent``: the intent estimator
     of front-ends that run the tree's own (``ours`` and its ablations; ``None``: the paper's
-    sticky-glance)."""
+    sticky-glance). ``confirm``: the confirmation protocol of ours and the front-ends on its
+    dialogue (:mod:`glance_say_bt.trees.confirm`: ``"paper"``, reach the object, pause, ask;
+    ``"none"``, act on the first inference; ``"while-moving"``, ask as the arm sets off)."""
     from glance_say_bt.harness.scenarios import ego_aligner, perceive_workspace, voiced_dialogue
     from glance_say_bt.harness.task_user import SimulatedUser
     from glance_say_bt.sim.ego_source import SimEgoView
     from glance_say_bt.sim.head import HeadModel
     from glance_say_bt.sim.twin import make_twin
     from glance_say_bt.trees import keys
+    from glance_say_bt.trees.confirm import resolve_confirm
     from glance_say_bt.trees.root import Session
 
+    protocol = resolve_confirm(confirm)
     if perception not in ("given", "perceived"):
         raise ValueError(f"perception must be 'given' or 'perceived', got {perception!r}")
     frontend = make_frontend(method)
@@ -126,7 +130,7 @@ def run_task(task: Task, seed: int = 0, *, method: FrontEnd | str = "ours",
                              shared_control=shared_control or frontend.shared_control,
                              robot_view=workspace,
                              aligner=ego_aligner() if workspace is not None else None,
-                             estimator=make_intent(intent))
+                             estimator=make_intent(intent), confirm=protocol)
     holder["session"] = session
     holder["key"] = keys
     result = TaskResult(task.id, int(seed), method=frontend.name)
@@ -142,7 +146,9 @@ def run_task(task: Task, seed: int = 0, *, method: FrontEnd | str = "ours",
 
 
 def _world_view(twin: Any, holder: dict[str, Any]) -> Any:
-    """What the simulated user sees of the world: true positions, the hand, the arm's offer."""
+    """What the simulated user sees of the world: true positions, labels, colours and
+    footprints of the objects, the gripper and what it holds, and the front-end's display.
+    The offer is judged from these (watching the arm), never from the tree's command."""
     from glance_say_bt.harness.task_user import WorldView
 
     def bb(key: str) -> Any:
@@ -155,13 +161,22 @@ def _world_view(twin: Any, holder: dict[str, Any]) -> Any:
     def label(obj: str) -> str:
         return twin.scene.object(obj).label if twin.scene.has(obj) else obj
 
-    def offered() -> tuple[str, ...]:
-        command = bb(holder["key"].COMMAND)
-        params = getattr(command, "params", None) or {}
-        return tuple(v for v in params.values() if isinstance(v, str) and twin.scene.has(v))
+    def radius(obj: str) -> float:
+        if not twin.scene.has(obj):
+            return 0.0
+        size = twin.scene.object(obj).size_m
+        return 0.5 * float(min(size[0], size[1]))
+
+    def colour(obj: str) -> str | None:
+        if not twin.scene.has(obj):
+            return None
+        value = (twin.scene.object(obj).attributes or {}).get("colour")
+        return value if isinstance(value, str) else None
 
     return WorldView(pos, lambda: tuple(twin.robot.ee_pose().pos_m), twin.robot.holding,
-                     offered, lambda: bb(holder["key"].GUI), label)
+                     lambda: bb(holder["key"].GUI), label,
+                     objects=lambda: tuple(twin.world.object_ids), radius_m=radius,
+                     colour=colour)
 
 
 def _play_step(session: Any, twin: Any, person: Any, step: Step, timeout_s: float) -> StepResult:

@@ -14,13 +14,22 @@ What they do, for any front-end (:mod:`glance_say_bt.trees.frontends`):
   span) and lasts ``words / words_per_s``; the robot hears it at its end, each word with
   its time (``speech="text"``), or as espeak-ng audio decoded by pocketsphinx
   (``speech="audio"``, :class:`~glance_say_bt.dialogue.speech.VoicedDialogue`). The eyes
-  leave for a destination :data:`DESTINATION_LEAD_S` before the command starts, so they
-  rest on it while the deictic "there" that ends the command is said.
-- **How they answer.** "Shall I …?" is answered ``reply_s`` after it is asked: "yes" when
-  the command offered (the object the arm went to and the rest of the question, e.g. the
-  destination) is the one they mean, else "no", each flipped with ``false_no_rate`` /
-  ``false_yes_rate``. Any other question ("which one?") is answered by naming the object
-  meant (as the front-end's ``refer`` would, for one without pointing).
+  stay on the object while it is named ("put *this* there") and leave for a destination
+  :data:`DESTINATION_LEAD_S` before the words that name it (:func:`destination_word`:
+  "there", "into *that bowl*"), not earlier than :data:`SPEECH_LEAD_S` before speaking, so
+  they rest on it while it is said.
+- **How they answer.** "Shall I …?" is judged from what a person at the table can know,
+  never from the tree's blackboard (:mod:`glance_say_bt.harness.arm_watch`): the class
+  names the question says, and where the gripper is heading or what it is above when it
+  pauses, seen with a stated error (``judge_noise_m``, ``heading_noise_deg``,
+  ``confusion_radius_m``). The answer starts ``reply_s`` after the question, or later when
+  the arm's motion does not yet show which of several look-alikes it means (at most
+  ``max_watch_s`` more); "yes" or "no" is then flipped with ``false_no_rate`` /
+  ``false_yes_rate`` (slips). Any other question ("which one?") is answered by naming the
+  object meant (its colour too where a look-alike stands on the table; as the front-end's
+  ``refer`` would, for one without pointing).
+- **Misspeaking.** With ``misspeak_rate`` a command names a wrong class: its first class
+  name is said as another class on the table ("pour the bowl into the bowl").
 
 Reaction times are log-normal (:class:`LogNormal`: median and the log's sigma), the usual
 shape of human response-time distributions.
@@ -37,9 +46,27 @@ import numpy as np
 from glance_say_bt.camera import Ellipse
 from glance_say_bt.clock import Clock
 from glance_say_bt.dialogue.io import Utterance, Word
+from glance_say_bt.harness.arm_watch import ArmTrack, WatchParams, judge_offer, scene_of
 from glance_say_bt.trees.frontends import FrontEnd, GuiState, StepGoal, UserView
 
-DESTINATION_LEAD_S = 0.3  # the eyes leave for a destination this long before speaking
+DESTINATION_LEAD_S = 0.8  # the eyes leave for a destination this long before naming it
+SPEECH_LEAD_S = 0.3  # ... but never earlier than this before the command starts
+#: words after which a command names its destination ("into that bowl", "and that block"),
+#: and the words that are the destination ("put this there")
+_TO_WORDS = frozenset({"into", "in", "on", "onto", "to", "inside", "and", "with"})
+_PLACE_WORDS = frozenset({"there", "here"})
+
+
+def destination_word(text: str) -> int:
+    """The index of the word that starts the destination's phrase in a command ("there";
+    the word after the last "into", "on", "and" ...); 0 when it names none."""
+    words = [w.strip(".,!?").lower() for w in text.split()]
+    for i in range(len(words) - 1, -1, -1):
+        if words[i] in _PLACE_WORDS:
+            return i
+        if words[i] in _TO_WORDS and i + 1 < len(words):
+            return i + 1
+    return 0
 
 
 @dataclass(frozen=True)
@@ -73,18 +100,31 @@ class UserParams:
     reply_s: LogNormal = LogNormal(0.7, 0.3)  # a question -> starts answering
     words_per_s: float = 2.5  # ~150 words per minute
     gaze_noise_px: float = 6.0
-    false_no_rate: float = 0.0  # says "no" to the right offer
-    false_yes_rate: float = 0.0  # says "yes" to a wrong offer
+    false_no_rate: float = 0.0  # a slip: says "no" to an offer judged right
+    false_yes_rate: float = 0.0  # a slip: says "yes" to an offer judged wrong
+    misspeak_rate: float = 0.0  # a command says a wrong class name
+    # watching the arm (arm_watch): position error when it pauses, direction error while
+    # it moves, objects closer than this to the nearest one's distance look the same
+    judge_noise_m: float = 0.015
+    heading_noise_deg: float = 8.0
+    confusion_radius_m: float = 0.03
+    pause_speed_mps: float = 0.03  # slower than this in the table plane: paused
+    max_watch_s: float = 3.0  # the longest wait past reply_s for the motion to show which
     speech: str = "text"  # or "audio": espeak-ng through the recogniser
     voice: str = "en-us"
 
     def __post_init__(self) -> None:
         if not self.words_per_s > 0:
             raise ValueError(f"words_per_s must be > 0, got {self.words_per_s!r}")
-        for name in ("false_no_rate", "false_yes_rate"):
+        for name in ("false_no_rate", "false_yes_rate", "misspeak_rate"):
             rate = getattr(self, name)
             if not 0.0 <= rate <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1], got {rate!r}")
+        for name in ("judge_noise_m", "heading_noise_deg", "confusion_radius_m",
+                     "pause_speed_mps", "max_watch_s", "gaze_noise_px"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
         if self.speech not in ("text", "audio"):
             raise ValueError(f"speech must be 'text' or 'audio', got {self.speech!r}")
 
@@ -96,23 +136,40 @@ class UserParams:
             "speaking rate": f"{self.words_per_s:g} words/s",
             "answer delay": str(self.reply_s),
             "gaze noise": f"{self.gaze_noise_px:g} px",
-            "confirmation errors": f"false no {self.false_no_rate:.0%}, "
-                                   f"false yes {self.false_yes_rate:.0%}",
+            "judging the offer": f"watches the arm (position error {self.judge_noise_m * 100:g} "
+                                 f"cm when it pauses, heading error "
+                                 f"{self.heading_noise_deg:g} deg while it moves, look-alikes "
+                                 f"within {self.confusion_radius_m * 100:g} cm confused, waits "
+                                 f"<= {self.max_watch_s:g} s) and hears the class names",
+            "slips": f"false no {self.false_no_rate:.0%}, false yes "
+                     f"{self.false_yes_rate:.0%}, misspoken commands "
+                     f"{self.misspeak_rate:.0%}",
             "speech": "espeak-ng audio through pocketsphinx" if self.speech == "audio"
                       else "text with word times",
         }
 
+    def watch(self) -> WatchParams:
+        """How this user perceives the arm (:mod:`glance_say_bt.harness.arm_watch`)."""
+        return WatchParams(self.judge_noise_m, self.heading_noise_deg,
+                           self.confusion_radius_m, self.pause_speed_mps,
+                           max_watch_s=self.max_watch_s)
+
 
 @dataclass
 class WorldView:
-    """What the user sees of the world besides the ego view (true positions, the hand)."""
+    """What the user sees of the world besides the ego view: the objects on the table
+    (true positions, labels, colours, footprints), the gripper and what it holds, and the
+    front-end's display. Nothing of the tree's reasoning: the offer is judged by watching
+    the arm (:mod:`glance_say_bt.harness.arm_watch`)."""
 
     object_pos_m: Callable[[str], tuple[float, float, float] | None]
     tcp_pos_m: Callable[[], tuple[float, float, float]]
     holding: Callable[[], str | None]
-    offered: Callable[[], tuple[str, ...]]  # the objects of the command being confirmed
     gui: Callable[[], GuiState | None]
     label: Callable[[str], str]
+    objects: Callable[[], tuple[str, ...]] = tuple
+    radius_m: Callable[[str], float] = lambda _obj: 0.0
+    colour: Callable[[str], str | None] = lambda _obj: None
 
 
 @dataclass
@@ -139,7 +196,17 @@ class SimulatedUser:
         self._speech_end: float | None = None
         self._spoken = False
         self._pending: list[tuple[float, Utterance]] = []
+        self._said_text: str | None = None
         self._ego: Mapping[str, Ellipse] = {}
+        self._track = ArmTrack()
+        # the watching user's own draws (perception of the arm, misspeaking), spawned so the
+        # gaze and timing draws of self.rng stay what they were without them
+        try:
+            self._eye_rng = self.rng.spawn(1)[0]
+        except (AttributeError, TypeError, ValueError):  # a generator without a seed sequence
+            self._eye_rng = np.random.default_rng(0)
+        # "Shall I …?" not yet answered: question, answer due, slip draw, looked at already
+        self._judging: list[tuple[str, float, float, bool]] = []
 
     # ------------------------------------------------------------------ the step
     def begin_step(self, goal: StepGoal) -> None:
@@ -147,13 +214,18 @@ class SimulatedUser:
         self._step_t0 = self.clock.now_s()
         self._first_look_s = self._speech_at = self._speech_end = None
         self._spoken = False
+        self._said_text = None  # the command as said (misspoken or not)
+        self._judging = []  # a question of the last step is not answered in this one
         self._want = None
 
     def observe(self) -> None:
-        """Once per tick, after the tree's tick: decide where the eyes go and when to speak."""
+        """Once per tick, after the tree's tick: watch the arm, decide where the eyes go and
+        when to speak."""
+        now = self.clock.now_s()
+        self._track.add(now, self.world.tcp_pos_m())
+        self._judge_due(now)
         if self.goal is None:
             return
-        now = self.clock.now_s()
         if self.frontend.uses_gaze:
             want = self.frontend.user_gaze(self._view(now))
             if want != self._want:
@@ -170,7 +242,11 @@ class SimulatedUser:
 
     def _view(self, now: float) -> UserView:
         assert self.goal is not None
-        due = self._speech_at is not None and now >= self._speech_at - DESTINATION_LEAD_S
+        due = False
+        if self._speech_at is not None:
+            text = self._said_text or self.frontend.utterance(self.goal) or ""
+            word_s = self._speech_at + destination_word(text) / self.params.words_per_s
+            due = now >= max(self._speech_at - SPEECH_LEAD_S, word_s - DESTINATION_LEAD_S)
         if not self.frontend.uses_speech:
             due = False
         return UserView(self.goal, self._ego, self.world.gui(), self.world.holding(),
@@ -185,12 +261,29 @@ class SimulatedUser:
             self._spoken = True
             return
         if self._speech_at is None:
+            if self.params.misspeak_rate > 0 and \
+                    self._eye_rng.random() < self.params.misspeak_rate:
+                text = self._misspoken(text)
+            self._said_text = text
             self._speech_at = max(now, self._first_look_s) + \
                 self.params.speech_onset_s.sample(self.rng)
             self._speech_end = self._speech_at + len(text.split()) / self.params.words_per_s
         if now >= self._speech_at:
             self._spoken = True
-            self._queue(text, self._speech_at)
+            self._queue(self._said_text or text, self._speech_at)
+
+    def _misspoken(self, text: str) -> str:
+        """``text`` with its first class name said as another class on the table (the
+        text itself when it names no class, or the table has no other)."""
+        from glance_say_bt.harness.arm_watch import mentioned_labels
+
+        labels = sorted({self.world.label(o) for o in self.world.objects()})
+        said = mentioned_labels(text, labels)
+        others = [lab for lab in labels if said and lab != said[0]]
+        if not others:
+            return text
+        wrong = others[int(self._eye_rng.integers(len(others)))]
+        return text.replace(said[0].replace("_", " "), wrong.replace("_", " "), 1)
 
     def _queue(self, text: str, onset_s: float) -> None:
         """Say ``text`` from ``onset_s``; the robot hears it when the last word ends."""
@@ -228,19 +321,51 @@ class SimulatedUser:
             return
         reply_at = now + self.params.reply_s.sample(self.rng)
         if text.lower().startswith("shall i"):
-            right = _same_command(self.world.offered(), self.goal)
-            flip = self.params.false_no_rate if right else self.params.false_yes_rate
-            if self.rng.random() < flip:
-                right = not right
-            self._queue("yes" if right else "no", reply_at)
+            # judged from the arm and the words when the answer is due (_judge_due)
+            self._judging.append((text, reply_at, float(self.rng.random()), False))
         elif self.frontend.uses_speech:
             refer = getattr(self.frontend, "refer", None)  # a front-end without pointing
-            name = refer(self.goal.target) if callable(refer) else \
-                f"the {self.world.label(self.goal.target)}"
+            name = refer(self.goal.target) if callable(refer) else self._name(self.goal.target)
             self._queue(name, reply_at)
+
+    def _name(self, obj: str) -> str:
+        """The object as a person names it: its class, with its colour where another of
+        its class stands on the table and differs in colour."""
+        label = self.world.label(obj)
+        colour = self.world.colour(obj)
+        rivals = [o for o in self.world.objects() if o != obj and self.world.label(o) == label]
+        if colour and rivals and any(self.world.colour(o) != colour for o in rivals):
+            return f"the {colour} {label}"
+        return f"the {label}"
+
+    def _judge_due(self, now: float) -> None:
+        """Answer every "Shall I …?" whose answer is due and whose offer the user can judge
+        now; the rest wait for the arm to show more (``max_watch_s`` at most)."""
+        if not self._judging or self.goal is None:
+            return
+        waiting = []
+        for question, due, slip, looked in self._judging:
+            if now < due:
+                waiting.append((question, due, slip, looked))
+                continue
+            scene = scene_of(self.world.objects(), self.world.label, self.world.object_pos_m,
+                             self.world.radius_m, self.world.holding())
+            answer = judge_offer(question, self.goal.objects, self.goal.action, scene,
+                                 self._track, self._eye_rng, self.params.watch(), now - due)
+            if answer is None:
+                waiting.append((question, due, slip, True))
+                continue
+            right = answer == "yes"
+            if slip < (self.params.false_no_rate if right else self.params.false_yes_rate):
+                right = not right
+            # the user watched during their reaction time: an offer clear at the first look
+            # is answered on time, one that took more watching when it became clear
+            self._queue("yes" if right else "no", now if looked else due)
+        self._judging = waiting
 
     def poll(self) -> Utterance | None:
         now = self.clock.now_s()
+        self._judge_due(now)
         if self._pending and self._pending[0][0] <= now:
             _, utterance = self._pending.pop(0)
             self.heard.append(utterance)
@@ -267,10 +392,3 @@ def visible_point(key: str, ellipses: Mapping[str, Ellipse]) -> tuple[float, flo
         if not any(o.contains(point) for o in others):
             return point
     return (ell.cx, ell.cy)
-
-
-def _same_command(offered: tuple[str, ...], goal: StepGoal) -> bool:
-    """The offered command's objects are the ones meant (a swap's in either order)."""
-    if goal.action == "swap":
-        return sorted(offered[:2]) == sorted(goal.objects[:2])
-    return tuple(offered[: len(goal.objects)]) == goal.objects
