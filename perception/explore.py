@@ -18,15 +18,21 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from glance_say_bt.perception.alignment import RobotView
 from glance_say_bt.perception.cloud_merge import merge_views
 from glance_say_bt.perception.cloud_segmentation import segment_frame
-from glance_say_bt.perception.cloud_types import CloudParams, CloudResult, RGBDFrame
+from glance_say_bt.perception.cloud_types import (
+    CloudParams,
+    CloudResult,
+    ObjectCloud,
+    RGBDFrame,
+)
 from glance_say_bt.spatial import Pose
 
 log = logging.getLogger(__name__)
@@ -67,6 +73,37 @@ class ExploreResult:
     @property
     def ok(self) -> bool:
         return self.clouds.ok
+
+
+@dataclass
+class PerceivedWorkspace:
+    """What the robot perceived of the workspace: the RGB-D frames the alignment matches the
+    ego view against (``view`` the one that saw the most, ``views`` every viewpoint's), the
+    merged object clouds by key, and the explore's record. Serves the alignment leaf's robot
+    side (:class:`~glance_say_bt.trees.perception.RobotViewSource`) for the simulator's
+    camera and a real one alike."""
+
+    view: RobotView
+    clouds: Mapping[str, ObjectCloud]
+    explored: ExploreResult
+    views: tuple[RobotView, ...] = ()
+    travel_s: float = 0.0  # time the arm spent driving between viewpoints
+
+    def robot_view(self) -> tuple[RobotView, Mapping[str, np.ndarray]] | None:
+        if not self.clouds:
+            return None
+        return self.view, self._points()
+
+    def robot_views(self) -> list[tuple[RobotView, Mapping[str, np.ndarray]]]:
+        """Every viewpoint's frame to align against, best first: the user may sit where
+        no single robot view resembles theirs."""
+        if not self.clouds:
+            return []
+        points = self._points()
+        return [(v, points) for v in (self.views or (self.view,))]
+
+    def _points(self) -> dict[str, np.ndarray]:
+        return {k: c.points_world_m for k, c in self.clouds.items()}
 
 
 def _look_at(eye: np.ndarray, target: np.ndarray, roll_rad: float = 0.0) -> Pose:

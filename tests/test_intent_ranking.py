@@ -33,22 +33,27 @@ class TiedEstimator:
         pass
 
 
-def _ranked(order: list[str]) -> tuple[str, ...]:
+def _track(estimator, objects: tuple[str, ...], updates: int) -> dict:
+    """``updates`` ticks of TrackIntent on ``estimator`` over ``objects``; the blackboard."""
     py_trees.blackboard.Blackboard.clear()
     clock = FakeClock()
-    leaf = TrackIntent(clock, TiedEstimator(order))
+    leaf = TrackIntent(clock, estimator)
     writer = py_trees.blackboard.Client(name="sense")
     for key in (keys.EGO_OBJECTS, keys.GAZE, keys.GAZE_FRESH):
         writer.register_key(key, access=py_trees.common.Access.WRITE)
     ellipse = Ellipse(0.0, 0.0, 1.0, 1.0, 0.0)
-    writer.set(keys.EGO_OBJECTS, {k: ellipse for k in ("box_1", "mug_2", "cup_1")})
+    writer.set(keys.EGO_OBJECTS, {k: ellipse for k in objects})
     writer.set(keys.GAZE, (0.0, 0.0))
     writer.set(keys.GAZE_FRESH, True)
     leaf.initialise()
-    for _ in range(3):
+    for _ in range(updates):
         clock.advance(0.1)
         leaf.update()
-    return py_trees.blackboard.Blackboard.storage[keys.RANKED]
+    return py_trees.blackboard.Blackboard.storage
+
+
+def _ranked(order: list[str]) -> tuple[str, ...]:
+    return _track(TiedEstimator(order), ("box_1", "mug_2", "cup_1"), 3)[keys.RANKED]
 
 
 def test_tied_confidences_rank_the_same_whatever_the_set_order() -> None:
@@ -84,19 +89,5 @@ def test_the_target_and_the_first_offer_are_one_object_on_a_tie() -> None:
     """The page marks TARGET and the dialogue offers RANKED[0]: a tie at saturated
     confidence used to mark the cup (the estimator's first key) while offering the box (the
     longer looked-at): "Shall I pick up the box?" with the cup marked."""
-    py_trees.blackboard.Blackboard.clear()
-    clock = FakeClock()
-    leaf = TrackIntent(clock, TargetFirstKey(["cup_1", "box_1"], looked="box_1"))
-    writer = py_trees.blackboard.Client(name="sense")
-    for key in (keys.EGO_OBJECTS, keys.GAZE, keys.GAZE_FRESH):
-        writer.register_key(key, access=py_trees.common.Access.WRITE)
-    ellipse = Ellipse(0.0, 0.0, 1.0, 1.0, 0.0)
-    writer.set(keys.EGO_OBJECTS, {k: ellipse for k in ("box_1", "cup_1")})
-    writer.set(keys.GAZE, (0.0, 0.0))
-    writer.set(keys.GAZE_FRESH, True)
-    leaf.initialise()
-    for _ in range(5):
-        clock.advance(0.1)
-        leaf.update()
-    storage = py_trees.blackboard.Blackboard.storage
+    storage = _track(TargetFirstKey(["cup_1", "box_1"], looked="box_1"), ("box_1", "cup_1"), 5)
     assert storage[keys.RANKED][0] == storage[keys.TARGET] == "box_1"

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import math
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -223,9 +223,19 @@ def load_records(
     registry = registry if registry is not None else default_registry()
     if not path.is_file():
         raise FileNotFoundError(f"no language test set at {path}")
-    records: list[Record] = []
+    return read_jsonl_records(path, lambda obj, where: parse_record(obj, where, scene, registry))
+
+
+def read_jsonl_records(path: Path, parse: Callable[[Any, str], Any], *, skip_lines: int = 0,
+                       empty: str = "no records") -> list[Any]:
+    """Each line of a JSON-lines file after the first ``skip_lines`` (blank lines skipped)
+    as ``parse(obj, "FILE:LINE")`` makes it (a record with an ``id``); ids unique.
+    ``LanguageDataError`` naming the line for bad JSON or a repeated id, and ``empty`` when
+    no record is left: both test sets read this way, so both say where a fault is."""
+    records: list[Any] = []
     seen: dict[str, int] = {}
-    for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+    lines = path.read_text(encoding="utf-8").splitlines()
+    for n, line in enumerate(lines[skip_lines:], start=skip_lines + 1):
         if not line.strip():
             continue
         where = f"{path}:{n}"
@@ -233,13 +243,13 @@ def load_records(
             obj = json.loads(line)
         except json.JSONDecodeError as exc:
             raise LanguageDataError(f"{where}: not JSON ({exc.msg})") from exc
-        rec = parse_record(obj, where, scene, registry)
+        rec = parse(obj, where)
         if rec.id in seen:
             raise LanguageDataError(f"{where}: id: {rec.id!r} already used on line {seen[rec.id]}")
         seen[rec.id] = n
         records.append(rec)
     if not records:
-        raise LanguageDataError(f"{path}: no records")
+        raise LanguageDataError(f"{path}: {empty}")
     return records
 
 

@@ -57,7 +57,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from glance_say_bt.bench.language_data import LanguageDataError, Record, _glance_indices, words_of
+from glance_say_bt.bench.language_data import (
+    LanguageDataError,
+    Record,
+    _glance_indices,
+    read_jsonl_records,
+    words_of,
+)
 from glance_say_bt.bench.language_text import PRIMITIVES, ParseFn, ratio, tally
 
 if TYPE_CHECKING:
@@ -217,25 +223,8 @@ def load_heldout(path: Path, scene: SceneGraph, registry: PrimitiveRegistry
                  ) -> list[HeldOutRecord]:
     """Every record after the header (blank lines skipped), validated; ids unique."""
     load_header(path)
-    out: list[HeldOutRecord] = []
-    seen: dict[str, int] = {}
-    lines = path.read_text(encoding="utf-8").splitlines()
-    for n, line in enumerate(lines[1:], start=2):
-        if not line.strip():
-            continue
-        where = f"{path}:{n}"
-        try:
-            obj = json.loads(line)
-        except json.JSONDecodeError as exc:
-            raise LanguageDataError(f"{where}: not JSON ({exc.msg})") from exc
-        rec = _check(obj, where, scene, registry)
-        if rec.id in seen:
-            raise LanguageDataError(f"{where}: id: {rec.id!r} already used on line {seen[rec.id]}")
-        seen[rec.id] = n
-        out.append(rec)
-    if not out:
-        raise LanguageDataError(f"{path}: no records after the header")
-    return out
+    return read_jsonl_records(path, lambda obj, where: _check(obj, where, scene, registry),
+                              skip_lines=1, empty="no records after the header")
 
 
 # --------------------------------------------------------------------------- parse

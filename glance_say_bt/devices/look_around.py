@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import json
 import logging
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, replace
+from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +33,7 @@ from glance_say_bt.devices.realsense import CameraUnavailable, mounted_on
 from glance_say_bt.perception.alignment import RobotView
 from glance_say_bt.perception.cloud_types import CloudParams, ObjectCloud, RGBDFrame
 from glance_say_bt.perception.explore import (
-    ExploreResult,
+    PerceivedWorkspace,
     RobotCapture,
     Viewpoint,
     ViewpointUnreachable,
@@ -97,30 +97,9 @@ def default_tcp_T_camera() -> Pose:
     return Pose.from_matrix(m)
 
 
-@dataclass
-class CameraWorkspace:
-    """What the robot perceived with its camera: every viewpoint's frame (for the
-    alignment), the merged clouds by key, and the explore's record (captured, skipped)."""
-
-    view: RobotView
-    clouds: Mapping[str, ObjectCloud]
-    explored: ExploreResult
-    views: tuple[RobotView, ...] = ()
-    travel_s: float = 0.0
-
-    def robot_view(self) -> tuple[RobotView, Mapping[str, np.ndarray]] | None:
-        if not self.clouds:
-            return None
-        return self.view, self._points()
-
-    def robot_views(self) -> list[tuple[RobotView, Mapping[str, np.ndarray]]]:
-        if not self.clouds:
-            return []
-        points = self._points()
-        return [(v, points) for v in (self.views or (self.view,))]
-
-    def _points(self) -> dict[str, np.ndarray]:
-        return {k: c.points_world_m for k, c in self.clouds.items()}
+class CameraWorkspace(PerceivedWorkspace):
+    """:class:`~glance_say_bt.perception.explore.PerceivedWorkspace` of a device camera's
+    look-around (every viewpoint's frame, the merged clouds, the explore's record)."""
 
 
 def look_around(

@@ -21,7 +21,7 @@ camera-agnostic; this module plugs the MuJoCo twin's cameras into them:
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
@@ -29,11 +29,12 @@ import numpy as np
 
 from glance_say_bt.harness.rendered_ego import RenderedEgoView
 from glance_say_bt.perception.alignment import RobotView
+from glance_say_bt.perception.explore import PerceivedWorkspace
 from glance_say_bt.trees.perception import EgoAlignmentFrame
 
 if TYPE_CHECKING:
-    from glance_say_bt.perception.cloud_types import ObjectCloud, RGBDFrame
-    from glance_say_bt.perception.explore import ExploreResult, Viewpoint
+    from glance_say_bt.perception.cloud_types import RGBDFrame
+    from glance_say_bt.perception.explore import Viewpoint
     from glance_say_bt.sim.world import SimWorld, SpecHook
     from glance_say_bt.topology.scene_graph import SceneGraph, SceneObject
 
@@ -87,35 +88,12 @@ class AlignableEgoView(RenderedEgoView):
 
 
 @dataclass
-class WorkspaceView:
-    """What the robot perceived of the workspace: the RGB-D frame the alignment matches the
-    ego view against, the merged object clouds (by key), and the explore's record. Serves
-    :class:`~glance_say_bt.trees.perception.RobotViewSource`. ``truth_check`` holds
-    :func:`compare_with_truth` when whoever built it took one (at capture time)."""
+class WorkspaceView(PerceivedWorkspace):
+    """:class:`~glance_say_bt.perception.explore.PerceivedWorkspace` of the simulator's
+    look-around; ``truth_check`` holds :func:`compare_with_truth` when whoever built it took
+    one (at capture time)."""
 
-    view: RobotView
-    clouds: Mapping[str, ObjectCloud]
-    explored: ExploreResult
-    #: every viewpoint's full-size frame, the one that saw the most objects first
-    views: tuple[RobotView, ...] = ()
     truth_check: dict[str, Any] | None = None
-    travel_s: float = 0.0  # simulated time the arm spent driving between viewpoints
-
-    def robot_view(self) -> tuple[RobotView, Mapping[str, np.ndarray]] | None:
-        if not self.clouds:
-            return None
-        return self.view, self._points()
-
-    def robot_views(self) -> list[tuple[RobotView, Mapping[str, np.ndarray]]]:
-        """Every viewpoint's frame to align against, best first: the user may sit where
-        no single robot view resembles theirs."""
-        if not self.clouds:
-            return []
-        points = self._points()
-        return [(v, points) for v in (self.views or (self.view,))]
-
-    def _points(self) -> dict[str, np.ndarray]:
-        return {k: c.points_world_m for k, c in self.clouds.items()}
 
 
 def look_around(
