@@ -12,8 +12,8 @@ DEFAULT_SETTINGS: dict[str, float] = {
     "grasp_below_top_m": 0.06,  # a top grasp closes at most this far below the object's top
     "grasp_floor_m": 0.0,  # a grasp's TCP at least this far above the object's bottom
     "place_clearance_m": 0.005,  # a placed object's bottom this far above the surface
-    "speed_mps": 0.25,  # transit speed (the robot caps it)
-    "fine_speed_mps": 0.10,  # approach, place and push speed
+    "speed_mps": 0.8,  # transit speed (the robot caps it: the twin at 0.8, franky 0.25)
+    "fine_speed_mps": 0.35,  # approach, place and push speed
     "hand_margin_m": 0.005,  # a grasp or place keeps the hand model this far from others
     "max_grasp_width_m": 0.078,  # the widest side the open fingers close across
     "side_approach_m": 0.06,  # a side grasp starts this far out from the object's side

@@ -145,6 +145,8 @@ def test_a_dry_run_franka_does_the_pick_through_the_json_window() -> None:
     with LiveServer(config, recognizer=CountingRecognizer()) as live, \
             httpx.Client(base_url=live.url, timeout=10.0) as client:
         assert type(live.session.world.ctx.robot).__name__ == "FrankyRobot"
+        # a real arm's primitives keep the slow approaches (not the twin's 0.35 m/s)
+        assert live.session.world.ctx.settings["fine_speed_mps"] == 0.10
         state = client.get("/state").json()
         cx, cy = state["objects"]["cup"]["ellipse"][:2]
         for _ in range(15):

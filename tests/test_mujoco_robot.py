@@ -192,6 +192,51 @@ def test_stop_during_a_fast_move_brakes_to_zero_within_the_limits() -> None:
           f"acc / limit {np.max(np.abs(arrays['qdd_meas'][1:]) / limit):.3f}")
 
 
+def test_default_moves_are_quick_and_stay_within_the_datasheet() -> None:
+    """Issue 22: half the datasheet and 0.25 m/s made tasks 1.5 times a real Panda's; the
+    default moves are faster now, and still inside Franka's limits with the safety
+    monitor's 10 % tolerance on measured joint speeds (and on the datasheet accelerations)."""
+    from glance_say_bt.faults.safety_monitor import SafetyMonitorConfig
+
+    robot, _, _ = make_robot(block=False)
+    tol = SafetyMonitorConfig().speed_tol
+    vel = robot.motion_limits.vel_radps
+    assert np.all(vel * (1 + tol) < panda.VEL_LIMIT_RADPS)
+    assert np.all(robot.motion_limits.acc_radps2 <= panda.ACC_LIMIT_RADPS2)
+    assert np.all(robot.motion_limits.jerk_radps3 <= panda.JERK_LIMIT_RADPS3)
+    qd_ticks = []
+    t0 = robot.t_s
+    robot.move_to(down(0.45, -0.30, 0.15))  # 0.43 m from home, down and across
+    while robot.goal_status() is GoalStatus.RUNNING and robot.t_s - t0 < 8.0:
+        robot.step(DT_S)
+        qd_ticks.append(robot.joint_velocities())
+    assert robot.goal_status() is GoalStatus.SUCCEEDED
+    took_s = robot.t_s - t0
+    assert took_s <= 1.7, took_s  # 1.6 s; at 0.25 m/s and half the datasheet 2.35 s
+    qd = np.abs(np.array(qd_ticks))
+    assert np.all(qd.max(axis=0) <= vel * (1 + tol))
+    acc = np.abs(np.diff(np.array(qd_ticks), axis=0)) / DT_S
+    assert np.all(acc.max(axis=0) <= panda.ACC_LIMIT_RADPS2 * 1.10)
+
+
+def test_a_joint_space_move_with_an_object_in_hand_accelerates_gently() -> None:
+    """A joint-space move bounds no TCP acceleration; at the faster default limits a bottle
+    held by friction slid out on the way home (bench control, 2 of 60), so with something
+    in the hand the joints accelerate at most CARRY_JOINT_ACC_SCALE of the datasheet."""
+    from glance_say_bt.robot.move_planner import CARRY_JOINT_ACC_SCALE
+
+    robot, _, _ = make_robot(block=False)
+    q0 = np.array(robot.home_q)
+    q1 = q0 + np.array([0.6, 0.3, -0.4, 0.3, 0.5, -0.3, 0.8])
+    free = robot._planner.joint_move(q0, q1, robot.max_speed_mps)
+    held = robot._planner.joint_move(q0, q1, robot.max_speed_mps, carrying=True)
+    cap = panda.ACC_LIMIT_RADPS2 * CARRY_JOINT_ACC_SCALE
+    assert np.all(np.abs(held.qdd).max(axis=0) <= cap * (1 + 1e-6))
+    assert np.any(np.abs(free.qdd).max(axis=0) > cap * 1.2)  # the empty hand is quicker
+    assert held.duration_s > free.duration_s
+    np.testing.assert_allclose(held.q[-1], q1, atol=1e-9)
+
+
 def test_a_new_goal_while_moving_brakes_then_plans_from_rest() -> None:
     robot, _, _ = make_robot(block=False)
     robot.move_to(down(0.5, 0.25, 0.3))

@@ -20,6 +20,7 @@ from glance_say_bt.control.shared import (
     pregrasp_pose,
     resolve_shared_control,
     safety_filter,
+    scheduled_speed_mps,
     sigma_e,
     time_control_step_us,
     virtual_target,
@@ -175,7 +176,8 @@ def test_minimum_height_over_the_table() -> None:
 
 
 def test_acceleration_limit_over_consecutive_steps() -> None:
-    controller = SharedController(SharedControlConfig(max_accel_mps2=0.5))
+    # the paper's constant v_max (no schedule), so the plateau is the law's 0.1 m/s
+    controller = SharedController(SharedControlConfig(max_accel_mps2=0.5, v_far_mps=0.10))
     ee = (0.4, 0.0, 0.6)
     target = (0.4, 0.0, 0.2)  # 0.4 m away: the law asks for 0.1 m/s at once
     speeds = [norm(controller.post_command(ee, target, 0.05)) for _ in range(6)]
@@ -186,6 +188,30 @@ def test_acceleration_limit_over_consecutive_steps() -> None:
     # A longer step allows a larger change.
     controller.reset()
     assert norm(controller.post_command(ee, target, 0.1)) == pytest.approx(0.05)
+
+
+def test_the_speed_schedule_is_fast_far_away_and_the_papers_law_near_the_target() -> None:
+    # v(d) = clip(k d, v_max, v_far): 0.2 m/s from 0.2 m out, v_max = 0.1 m/s within 0.1 m,
+    # the gain in between; sigma_e brakes within delta_r as in the paper.
+    assert scheduled_speed_mps(0.5, 0.1, 0.2, 1.0) == pytest.approx(0.2)
+    assert scheduled_speed_mps(0.15, 0.1, 0.2, 1.0) == pytest.approx(0.15)
+    assert scheduled_speed_mps(0.08, 0.1, 0.2, 1.0) == pytest.approx(0.1)
+    assert scheduled_speed_mps(0.5, 0.1, None) == pytest.approx(0.1)  # the paper's law
+    far, near = (0.4, 0.0, 0.6), (0.4, 0.0, 0.23)
+    target = (0.4, 0.0, 0.2)
+    assert close(post_command_velocity(far, target, v_far_mps=0.2), (0.0, 0.0, -0.2))
+    assert close(post_command_velocity(near, target, v_far_mps=0.2),
+                 post_command_velocity(near, target))  # within 0.1 m: unchanged
+    # before the command the whole schedule scales with the mean confidence
+    assert close(pre_command_velocity(far, {"a": 0.5}, {"a": target}, v_far_mps=0.2),
+                 (0.0, 0.0, -0.1))
+    # the controller runs the schedule by default, within its acceleration limit
+    controller = SharedController(SharedControlConfig(max_accel_mps2=0.5))
+    speeds = [norm(controller.post_command(far, target, 0.05)) for _ in range(10)]
+    assert speeds == pytest.approx([0.025 * k for k in range(1, 9)] + [0.2, 0.2])
+    assert SharedControlConfig().v_far_mps <= SharedControlConfig().max_speed_mps
+    with pytest.raises(ValueError, match="v_far_mps"):
+        SharedControlConfig(v_far_mps=0.05)
 
 
 def test_speed_cap_is_a_backstop_above_the_law() -> None:
@@ -245,6 +271,8 @@ def test_speed_never_exceeds_v_max_and_is_zero_at_the_target(ee, objects) -> Non
     v = pre_command_velocity(ee, intents, pregrasps)
     assert norm(v) <= 0.10 + 1e-12
     assert norm(post_command_velocity(ee, pregrasps["o0"], v_max_mps=0.1)) <= 0.10 + 1e-12
+    fast = pre_command_velocity(ee, intents, pregrasps, v_far_mps=0.2)
+    assert norm(fast) <= 0.20 + 1e-12 and norm(fast) >= norm(v) - 1e-12
     target = virtual_target(intents, pregrasps)
     if target is None:
         assert v == ZERO
@@ -269,7 +297,7 @@ def test_the_filtered_arm_stays_in_the_box_within_the_speed_limit(start, goals, 
     ee, prev = list(start), ZERO
     for _ in range(steps):
         v = controller.pre_command(ee, intents, pregrasps, dt_s)
-        assert norm(v) <= 0.10 + 1e-9
+        assert norm(v) <= CFG.v_far_mps + 1e-9  # the schedule's top speed
         assert norm([a - b for a, b in zip(v, prev, strict=True)]) <= 0.5 * dt_s + 1e-9
         ee = [p + x * dt_s for p, x in zip(ee, v, strict=True)]
         assert CFG.in_workspace(ee, tol_m=1e-9), ee

@@ -148,7 +148,7 @@ def test_demo_writes_frames_and_a_gif(tmp_path) -> None:
     console = Console(file=io.StringIO(), width=140)
     result = run_demo(
         "decline",
-        DemoConfig(world="sim", out_dir=tmp_path, frame_every=40, camera="both"),
+        DemoConfig(world="sim", out_dir=tmp_path, frame_every=20, camera="both"),
         console=console,
     )
     assert result.ok, result.why

@@ -8,12 +8,14 @@
   (bad data means "hold still"), and holds still while the hand holds something.
 * :class:`CommitToTarget` runs after the command, in place of the offer's hover (modes
   ``discrete`` and ``continuous``): it moves with ``v_post`` toward the offered object's
-  pre-grasp position and hands the last centimetre and the orientation to a ``move_to`` of
-  the pre-grasp pose. In our confirmation dialogue
-  (:func:`~glance_say_bt.trees.dialogue.confirmation_subtree`) it runs in parallel with the
-  question: "Shall I …?" is asked as the arm sets off, and the answer ends the offer
-  wherever the arm is ("yes" hands it to the plan, "no" halts it and the next candidate is
-  offered; a commit that fails, out of reach or stalled, fails the offer with its reason). The
+  pre-grasp position and hands the last ``align_within_m`` (3 cm) and the orientation to a
+  ``move_to`` of the pre-grasp pose. In our confirmation dialogue
+  (:func:`~glance_say_bt.trees.dialogue.confirmation_subtree`) the protocol
+  (:mod:`glance_say_bt.trees.confirm`) says when the question comes: ``paper`` runs it to
+  the pre-grasp and asks there; ``while-moving`` runs it in parallel with the question,
+  "Shall I …?" asked as the arm sets off, and the answer ends the offer wherever the arm is
+  ("yes" hands it to the plan, "no" halts it and the next candidate is offered). A commit
+  that fails, out of reach or stalled, fails the offer with its reason. The
   gaze-button ablation w/o speech (:mod:`glance_say_bt.trees.frontends.without_speech`)
   instead commits first and asks once the arm is at the pre-grasp.
 

@@ -20,14 +20,16 @@ The three conditions, exactly as the tree builds them (``trees/dialogue.py``,
 * ``continuous`` — the paper. While waiting for the command, ``AssistBeforeCommand`` runs
   beside ``HearCommand`` and drives the TCP at ``v_pre = (Σ c_i v_max / |I*|) σ_e u``
   toward the confidence-weighted virtual target of sticky-glance's current intents. After
-  the command, ``CommitToTarget`` moves at ``v_post = v_max σ_e u`` (``v_max`` 0.10 m/s)
-  to the offered object's pre-grasp position, then a ``move_to`` aligns the last 1 cm and
-  the orientation; then "Shall I …?", then the pick plan.
+  the command, ``CommitToTarget`` moves at ``v_post = v_max σ_e u`` to the offered
+  object's pre-grasp position, then a ``move_to`` aligns the last 3 cm and the
+  orientation; then "Shall I …?", then the pick plan. Both laws run the speed schedule of
+  :mod:`glance_say_bt.control.shared` (``v_max`` 0.10 m/s near the target, up to 0.20 m/s
+  from 0.20 m out).
 * ``discrete`` — a FAM-HRI-like trigger: no motion before the command; after it the same
-  ``CommitToTarget`` (same law, same 0.10 m/s, same pre-grasp) as ``continuous``.
+  ``CommitToTarget`` (same law, same speed schedule, same pre-grasp) as ``continuous``.
 * ``off`` — no shared control at all: no motion before the command; after it
   ``HoverAbove`` sends one plain ``move_to`` (the backend's straight-line ruckig path, up
-  to its 0.25 m/s cap) to 15 cm above the offered object's top, keeping the home
+  to its 0.8 m/s cap) to 15 cm above the offered object's top, keeping the home
   orientation; then the question and the same pick plan (which does its own approach).
 
 So ``discrete`` and ``off`` both stand still until the command — the remaining distance at

@@ -322,7 +322,7 @@ class _StopAt:
 # in the clean kinematic runs, so the stop lands inside it
 STOP_WINDOW_TICKS: dict[str, int] = {
     "awaiting command": 25, "clarifying": 8, "offer/confirm 1st": 8,
-    "offer/confirm 2nd": 8, "executing": 60, "going home": 5,
+    "offer/confirm 2nd": 8, "executing": 25, "going home": 5,  # executing: 60 before issue 22
     "pick": 50, "put": 100, "pour": 200, "swap": 250, "grasp": 50, "push": 60,
     "move": 150, "rotate": 80,
 }

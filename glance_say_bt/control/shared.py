@@ -11,6 +11,20 @@ at, so the remaining distance at command time is shorter (the paper's second cla
   :attr:`SharedControlConfig.align_within_m` and the orientation to a ``move_to``);
 * ``σ_e = clip(|P_e − P| / ΔR, 0, 1)``, ``v_max = 0.10 m/s``, ``ΔR = 0.05 m``.
 
+The speed schedule (ours, on top of the paper's law): the paper's ``v_max`` is the speed
+*near* the target; far from it the full speed rises with the distance left,
+``v(d) = clip(k_far · d, v_max, v_far)`` (:func:`scheduled_speed_mps`; ``k_far`` = 1 /s,
+``v_far`` = 0.20 m/s), still times the mean confidence before the command and ``σ_e``
+within ``ΔR``. Why: at a constant 0.10 m/s the arm covered only ~30 % of the way before a
+quick command (S4-grid: the user speaks ~2 s after the step starts, the intent is there
+after ~0.6 s, the way is ~0.5 m), and the commit after it took seconds of the task; the
+paper's ≈ 40 % is the reduction it reports, not a law of constant speed. The taper keeps
+``v_max`` for the last ~0.10 m (the hand among objects) and the braking inside ``ΔR``
+exactly the paper's; a weak or split intent still drifts slowly (the speed scales with the
+mean confidence, so two look-alikes at 0.5 each drift at half of it). 0.20 m/s stays under
+the filter's 0.25 m/s backstop and far under the Panda's 1.7 m/s Cartesian limit.
+``v_far_mps = v_max_mps`` gives the paper's law exactly.
+
 Readings of the paper's symbols (the paper leaves them implicit):
 
 * ``I*`` is every object given with confidence ``c_i > 0`` (zeros are dropped), so
@@ -54,6 +68,8 @@ arm waits for the command, then commits with the same law (a FAM-HRI-like trigge
 
 V_MAX_MPS = 0.10
 DELTA_R_M = 0.05
+V_FAR_MPS = 0.20  # the schedule's top speed, far from the target
+FAR_GAIN_PER_S = 1.0  # ... reached where the target is v_far / k_far = 0.20 m away
 _AXIS_SHARE = 1.0 / math.sqrt(3.0)  # of the acceleration budget, for braking at each wall
 
 
@@ -91,10 +107,15 @@ class SharedControlConfig:
     workspace_max_m: Vec3 = (0.80, 0.55, 0.75)
     table_z_m: float = 0.0
     min_height_m: float = 0.05  # TCP over the table top
-    max_speed_mps: float = 0.25  # a backstop: the law itself never exceeds v_max
+    v_far_mps: float = V_FAR_MPS  # the schedule's top speed (v_max_mps: the paper's law)
+    far_gain_per_s: float = FAR_GAIN_PER_S  # full speed = clip(gain · d, v_max, v_far)
+    max_speed_mps: float = 0.25  # a backstop: the law itself never exceeds v_far
     max_accel_mps2: float = 0.5  # on the commanded linear twist, braking included
     control_period_s: float = 0.05  # dt assumed for a first step with no previous one
-    align_within_m: float = 0.01  # the commit hands over to move_to this close
+    # the commit hands over to move_to this close: σ_e's linear brake approaches the target
+    # exponentially (time constant ΔR / v_max = 0.5 s), so its last 2 cm took ~0.55 s of
+    # every offer; the move_to covers them in ~0.2 s along with the orientation it aligns
+    align_within_m: float = 0.03
     stall_s: float = 2.0  # a commit that gains < stall_progress_m in this long has failed
     stall_progress_m: float = 0.002
 
@@ -104,6 +125,8 @@ class SharedControlConfig:
         for name in (
             "v_max_mps",
             "delta_r_m",
+            "v_far_mps",
+            "far_gain_per_s",
             "max_speed_mps",
             "max_accel_mps2",
             "control_period_s",
@@ -112,6 +135,11 @@ class SharedControlConfig:
             "stall_progress_m",
         ):
             object.__setattr__(self, name, _check_positive(name, getattr(self, name)))
+        if self.v_far_mps < self.v_max_mps:
+            raise ValueError(
+                f"SharedControlConfig.v_far_mps ({self.v_far_mps!r}) must be >= v_max_mps "
+                f"({self.v_max_mps!r}): the schedule only speeds up far from the target"
+            )
         lo = _check_vec3("SharedControlConfig.workspace_min_m", self.workspace_min_m)
         hi = _check_vec3("SharedControlConfig.workspace_max_m", self.workspace_max_m)
         for field_name in ("table_z_m", "min_height_m"):
@@ -178,6 +206,17 @@ def sigma_e(distance_m: float, delta_r_m: float = DELTA_R_M) -> float:
     return min(max(distance_m / delta_r_m, 0.0), 1.0)
 
 
+def scheduled_speed_mps(distance_m: float, v_max_mps: float = V_MAX_MPS,
+                        v_far_mps: float | None = None,
+                        far_gain_per_s: float = FAR_GAIN_PER_S) -> float:
+    """The full speed ``distance_m`` from the target, before ``σ_e`` (and before the mean
+    confidence): ``clip(far_gain_per_s · d, v_max, v_far)``; ``v_max`` when ``v_far_mps``
+    is ``None`` or not above it (the paper's constant ``v_max``)."""
+    if v_far_mps is None or v_far_mps <= v_max_mps:
+        return v_max_mps
+    return min(max(far_gain_per_s * distance_m, v_max_mps), v_far_mps)
+
+
 def current_intents(confidence: Mapping[str, float]) -> dict[str, float]:
     """``I*``: the entries with confidence ``> 0``. ``ValueError`` names an object whose
     confidence is not a number in [0, 1]."""
@@ -222,16 +261,19 @@ def virtual_target(
     return _virtual_target(current_intents(intents), pregrasp_pos_m)
 
 
-def _toward(ee_pos_m: Sequence[float], target_m: Sequence[float], speed_full: float,
-            delta_r_m: float) -> Vec3:
-    """``speed_full · σ_e · u`` from ``ee_pos_m`` toward ``target_m``."""
+def _toward(ee_pos_m: Sequence[float], target_m: Sequence[float], scale: float,
+            v_max_mps: float, delta_r_m: float, v_far_mps: float | None = None,
+            far_gain_per_s: float = FAR_GAIN_PER_S) -> Vec3:
+    """``scale · v(d) · σ_e · u`` from ``ee_pos_m`` toward ``target_m``, ``v(d)`` the
+    :func:`scheduled_speed_mps` (``v_max`` without a ``v_far_mps``)."""
     dx = target_m[0] - ee_pos_m[0]
     dy = target_m[1] - ee_pos_m[1]
     dz = target_m[2] - ee_pos_m[2]
     dist = math.sqrt(dx * dx + dy * dy + dz * dz)
     if dist < 1e-12:
         return ZERO
-    k = speed_full * sigma_e(dist, delta_r_m) / dist
+    full = scheduled_speed_mps(dist, v_max_mps, v_far_mps, far_gain_per_s)
+    k = scale * full * sigma_e(dist, delta_r_m) / dist
     return (k * dx, k * dy, k * dz)
 
 
@@ -242,16 +284,20 @@ def pre_command_velocity(
     *,
     v_max_mps: float = V_MAX_MPS,
     delta_r_m: float = DELTA_R_M,
+    v_far_mps: float | None = None,
+    far_gain_per_s: float = FAR_GAIN_PER_S,
 ) -> Vec3:
     """``v_pre = (Σ c_i v_max / |I*|) σ_e u`` toward the virtual target (``ω_pre = 0``);
-    zero with no current intent. Unfiltered: see :class:`SharedController` for the safe one."""
+    zero with no current intent. With ``v_far_mps``, ``v_max`` is the speed schedule
+    :func:`scheduled_speed_mps` of the distance left (the controller's default); without,
+    the paper's constant. Unfiltered: see :class:`SharedController` for the safe one."""
     live = current_intents(intents)
     if not live:
         return ZERO
     target = _virtual_target(live, pregrasp_pos_m)
     assert target is not None  # live confidences are > 0
     mean_c = sum(live.values()) / len(live)
-    return _toward(ee_pos_m, target, mean_c * v_max_mps, delta_r_m)
+    return _toward(ee_pos_m, target, mean_c, v_max_mps, delta_r_m, v_far_mps, far_gain_per_s)
 
 
 def post_command_velocity(
@@ -260,9 +306,13 @@ def post_command_velocity(
     *,
     v_max_mps: float = V_MAX_MPS,
     delta_r_m: float = DELTA_R_M,
+    v_far_mps: float | None = None,
+    far_gain_per_s: float = FAR_GAIN_PER_S,
 ) -> Vec3:
-    """``v_post = v_max σ_e u`` toward the committed object's pre-grasp position."""
-    return _toward(ee_pos_m, target_pos_m, v_max_mps, delta_r_m)
+    """``v_post = v_max σ_e u`` toward the committed object's pre-grasp position (``v_max``
+    scheduled by the distance left with ``v_far_mps``, as in :func:`pre_command_velocity`)."""
+    return _toward(ee_pos_m, target_pos_m, 1.0, v_max_mps, delta_r_m, v_far_mps,
+                   far_gain_per_s)
 
 
 def commit_target(intents: Mapping[str, float]) -> str | None:
@@ -424,7 +474,8 @@ class SharedController:
         target = _virtual_target(live, pregrasp_pos_m)
         assert target is not None
         mean_c = sum(live.values()) / len(live)
-        v = _toward(ee_pos_m, target, mean_c * cfg.v_max_mps, cfg.delta_r_m)
+        v = _toward(ee_pos_m, target, mean_c, cfg.v_max_mps, cfg.delta_r_m, cfg.v_far_mps,
+                    cfg.far_gain_per_s)
         self.lin_mps = safety_filter(ee_pos_m, v, self.lin_mps, dt_s, cfg)
         return self.lin_mps
 
@@ -433,7 +484,8 @@ class SharedController:
     ) -> Vec3:
         """The filtered ``v_post`` toward the committed pre-grasp position."""
         cfg = self.config
-        v = _toward(ee_pos_m, target_pos_m, cfg.v_max_mps, cfg.delta_r_m)
+        v = _toward(ee_pos_m, target_pos_m, 1.0, cfg.v_max_mps, cfg.delta_r_m, cfg.v_far_mps,
+                    cfg.far_gain_per_s)
         self.lin_mps = safety_filter(ee_pos_m, v, self.lin_mps, dt_s, cfg)
         return self.lin_mps
 

@@ -73,6 +73,13 @@ HOLD_MIN_WIDTH_M = 0.005  # fingers closed further than this hold nothing (as in
 MOTION_START_GRACE_S = 0.02
 
 
+#: the primitives' speeds on a real arm (``PrimitiveContext.settings``): the twin's defaults
+#: (0.8 m/s transit, 0.35 m/s approach, issue 22) are for the simulator's near-datasheet
+#: limits; on hardware near people and objects the approaches, places and pushes stay at
+#: 0.10 m/s and transit at the backend's 0.25 m/s cap, as before that speed-up
+REAL_ARM_SETTINGS: dict[str, float] = {"speed_mps": 0.25, "fine_speed_mps": 0.10}
+
+
 @dataclass(frozen=True)
 class FrankyConfig:
     """How the Franka is driven, SI units; every number checked when made."""
@@ -162,6 +169,8 @@ class FrankyRobot(GoalBook):
                              f"{host!r} (or pass dry_run=True)")
         self.host, self.dry_run, self.scene = host, bool(dry_run), scene
         self.max_speed_mps, self.max_angular_radps = c.max_speed_mps, c.max_angular_radps
+        #: what a session gives its primitives on this arm (:data:`REAL_ARM_SETTINGS`)
+        self.primitive_settings = dict(REAL_ARM_SETTINGS)
         self.min_height_m = float(c.min_height_m)
         self.home_q = np.asarray(c.home_q, dtype=float)
         w = Pose((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)) if world_T_base is None else world_T_base

@@ -19,7 +19,7 @@ Each violation has a ``kind``; the invariants, with their tolerances and why:
 ``joint_speed``
     Every arm joint's measured speed (``joint_velocities()`` read after each tick) stays
     within the motion limits' ``vel_radps`` × (1 + ``speed_tol``). Default limits: the
-    robot's ``motion_limits`` (MuJoCo twin: half the datasheet), else the datasheet.
+    robot's ``motion_limits`` (MuJoCo twin: 0.85 of the datasheet's speeds), else the datasheet.
     ``speed_tol`` = 0.10: the servos track the planned reference with a small lag and
     overshoot, and the planner keeps the reference itself within the limits.
 ``joint_accel``

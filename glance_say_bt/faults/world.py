@@ -45,7 +45,8 @@ SLIP_TIMEOUT_S = 2.0  # give up (restore friction) if the object is somehow stil
 SLIP_PRIORITY = 100  # geom priority that makes the object's friction win in its contacts
 MOVE_MIN_M, MOVE_MAX_M = 0.04, 0.20  # how far the user moves an object
 MOVE_HAND_CLEARANCE_M = 0.12  # the new spot keeps this far (horizontally) from the TCP
-MOVE_AFTER_TICKS = (5, 40)  # ticks of ExecuteCommand before the user moves it (drawn)
+MOVE_AFTER_TICKS = (5, 20)  # ticks of ExecuteCommand before the user moves it (drawn; 40
+# until the arm got faster in issue 22: a grasp then ended before a late draw came)
 RESTING_SPEED_MPS = 0.01  # an object slower than this counts as at rest
 FAR_CORNER_MARGIN_M = 0.02  # the unreachable spot keeps this far from the table's edges
 

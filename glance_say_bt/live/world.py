@@ -115,7 +115,9 @@ def _kinematic_world(config: LiveConfig, camera: EgoCamera, head: FixedHead) -> 
     clock = FakeClock()
     robot_spec = parse_robot(config.robot)
     robot = KinematicRobot(scene) if robot_spec[0] == "world" else build_robot(robot_spec, scene)
-    ctx = PrimitiveContext(robot, scene, clock)
+    # a real arm's own, slower primitive speeds (devices.franky_robot.REAL_ARM_SETTINGS)
+    ctx = PrimitiveContext(robot, scene, clock,
+                           settings=dict(getattr(robot, "primitive_settings", {})))
     return LiveWorld(ctx, EgoView(camera, head.pose), camera, head)
 
 

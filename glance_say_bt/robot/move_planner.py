@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from glance_say_bt.robot import panda
 from glance_say_bt.robot.ik import PandaIK
 from glance_say_bt.robot.trajectory import (
     JointLimits,
@@ -35,6 +36,9 @@ _LIMIT_COMFORT_RAD = 0.15
 LIMIT_REACHED_RAD = 0.03
 #: IK solutions remembered for :meth:`MovePlanner.solve` (the newest go last)
 _SOLVED_MEMO = 64
+#: a joint-space move with an object in the hand accelerates its joints at most this
+#: fraction of the datasheet's (the motion limits before issue 22)
+CARRY_JOINT_ACC_SCALE = 0.5
 
 
 class _KnotIK:
@@ -103,7 +107,8 @@ class MovePlanner:
         del self._solved[:-_SOLVED_MEMO]
 
     def line_or_joint_move(
-        self, q0: np.ndarray, pose: Pose, speed: float, *, with_twin: bool
+        self, q0: np.ndarray, pose: Pose, speed: float, *, with_twin: bool,
+        carrying: bool = False,
     ) -> tuple[SampledTrajectory, Pose]:
         """A straight line to ``pose`` (or, ``with_twin``, to its half-turned twin),
         knots every centimetre, then every 2.5 mm where a joint would jump between two
@@ -133,7 +138,7 @@ class MovePlanner:
                     continue
                 self.last_plan = traj.kind
                 return traj, Pose.from_matrix(self.world_T_base @ candidates[i])
-        traj = self.joint_move(q0, results[best].q, speed)
+        traj = self.joint_move(q0, results[best].q, speed, carrying=carrying)
         self.last_plan = f"joint ({first_error})"
         return traj, Pose.from_matrix(self.world_T_base @ candidates[best])
 
@@ -170,16 +175,26 @@ class MovePlanner:
         ]
         return min(costs)[1] if costs else None
 
-    def joint_move(self, q0: np.ndarray, q1: np.ndarray, speed: float) -> SampledTrajectory:
+    def joint_move(self, q0: np.ndarray, q1: np.ndarray, speed: float, *,
+                   carrying: bool = False) -> SampledTrajectory:
         """A joint-space move with the TCP speed capped at ``speed`` and the TCP kept above
-        the minimum height."""
-        traj = joint_trajectory(q0, q1, self.motion_limits, dt_s=self.dt_s)
+        the minimum height; ``carrying`` (an object in the hand), its joint accelerations
+        at most :data:`CARRY_JOINT_ACC_SCALE` of the datasheet's. Why: a joint-space move
+        bounds no TCP acceleration (a straight line does, 3 m/s²), and at 0.85 of the
+        datasheet a bottle held by friction slid out of the fingers on the way home (2 of
+        60 ``bench control`` episodes)."""
+        limits = self.motion_limits
+        if carrying:
+            cap = panda.ACC_LIMIT_RADPS2 * CARRY_JOINT_ACC_SCALE
+            limits = JointLimits(limits.vel_radps, np.minimum(limits.acc_radps2, cap),
+                                 limits.jerk_radps3)
+        traj = joint_trajectory(q0, q1, limits, dt_s=self.dt_s)
         for _ in range(3):
             peak = float(np.max(tcp_speed_mps(self.ik, traj, every=10)))
             if peak <= speed * 1.02:
                 break
             traj = joint_trajectory(
-                q0, q1, self.motion_limits, dt_s=self.dt_s,
+                q0, q1, limits, dt_s=self.dt_s,
                 min_duration_s=traj.duration_s * peak / speed * 1.05,
             )
         z = [(self.world_T_base @ self.ik.fk(q))[2, 3] for q in traj.q[::20]]

@@ -21,6 +21,15 @@ from glance_say_bt.robot.trajectory import JointLimits
 #: the default ``home_q``: Franka's "ready" posture (:data:`panda.READY_Q`)
 READY_Q: tuple[float, ...] = tuple(float(v) for v in panda.READY_Q)
 
+#: the default ``motion_limits`` as fractions of the datasheet's joint velocity,
+#: acceleration and jerk limits (:data:`panda.VEL_LIMIT_RADPS`, ...). Why these: the safety
+#: monitor lets a measured joint speed reach the motion limit + 10 % (servo lag and
+#: overshoot), so 0.85 keeps even that at 0.94 of the datasheet; accelerations are checked
+#: against the datasheet itself (+ 10 %), which :meth:`MujocoRobot.stop` already brakes at
+#: in full, and 0.85 leaves the servos' tracking transients 15 % under it. (Until issue 22
+#: it was half of each: tasks took 1.5 times a real Panda's.)
+MOTION_LIMIT_SCALE: tuple[float, float, float] = (0.85, 0.85, 0.85)
+
 
 @dataclass(frozen=True)
 class MujocoRobotConfig:
@@ -33,14 +42,16 @@ class MujocoRobotConfig:
 
     #: the posture ``home()`` returns to and the arm starts in; the IK's nullspace target
     home_q: Sequence[float] = READY_Q
-    #: the TCP's top linear speed (``move_to``'s cap, ``move_velocity``'s cap)
-    max_speed_mps: float = 0.25
-    #: the TCP's top angular speed (straight lines and twists)
-    max_angular_radps: float = 1.5
+    #: the TCP's top linear speed (``move_to``'s cap, ``move_velocity``'s cap); the
+    #: datasheet's Cartesian limit is 1.7 m/s
+    max_speed_mps: float = 0.8
+    #: the TCP's top angular speed (straight lines and twists); the datasheet's is 2.5 rad/s
+    max_angular_radps: float = 2.0
     #: the lowest TCP height (world z; the table top is 0): ``move_to`` below it fails at
     #: once, ``move_velocity`` stops there, joint-space moves keep above it
     min_height_m: float = 0.01
-    #: bounds of planned moves and velocity control; ``None``: half the datasheet values
+    #: bounds of planned moves and velocity control; ``None``: the datasheet values scaled
+    #: by :data:`MOTION_LIMIT_SCALE`
     motion_limits: JointLimits | None = None
     #: bounds of :meth:`~glance_say_bt.robot.mujoco_robot.MujocoRobot.stop`; ``None``: the
     #: datasheet

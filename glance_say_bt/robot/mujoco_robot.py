@@ -46,7 +46,7 @@ from glance_say_bt.robot.checks import fmt_m, positive
 from glance_say_bt.robot.goals import GoalBook, pose_dict
 from glance_say_bt.robot.ik import PandaIK
 from glance_say_bt.robot.move_planner import MovePlanner
-from glance_say_bt.robot.mujoco_config import MujocoRobotConfig
+from glance_say_bt.robot.mujoco_config import MOTION_LIMIT_SCALE, MujocoRobotConfig
 from glance_say_bt.robot.mujoco_indices import ObjectGeoms, PandaIndices
 from glance_say_bt.robot.trajectory import (
     JointLimits,
@@ -94,8 +94,9 @@ class MujocoRobot(GoalBook):
     when it was attached into a scene. The arm starts at ``home_q`` with the gripper open
     unless ``start_at_home`` is false. Workspace: the TCP stays at or above ``min_height_m``
     (world z; the table top is 0); ``move_to`` below it fails at once and ``move_velocity``
-    stops there. ``motion_limits`` bound planned moves and velocity control (default: half
-    the datasheet values); ``brake_limits`` bound :meth:`stop` (default: the datasheet).
+    stops there. ``motion_limits`` bound planned moves and velocity control (default: the
+    datasheet values scaled by ``MOTION_LIMIT_SCALE``); ``brake_limits`` bound
+    :meth:`stop` (default: the datasheet).
     ``on_step`` runs at the end of every :meth:`step` (the world syncs its scene graph
     there). Time is ``t_s``.
 
@@ -123,7 +124,7 @@ class MujocoRobot(GoalBook):
         self.max_angular_radps = config.max_angular_radps
         self.min_height_m = config.min_height_m
         self.on_step = on_step
-        self.motion_limits = config.motion_limits or JointLimits.panda(0.5, 0.5, 0.5)
+        self.motion_limits = config.motion_limits or JointLimits.panda(*MOTION_LIMIT_SCALE)
         self.brake_limits = config.brake_limits or JointLimits.panda()
         self.symmetric_grasp = config.symmetric_grasp
         self.pos_tol_m = config.pos_tol_m
@@ -377,12 +378,13 @@ class MujocoRobot(GoalBook):
         """Solve and start a trajectory; never raises for an unreachable goal."""
         q0 = self._start_q()
         try:
+            carrying = self.holding() is not None
             if kind == "home":
-                traj = self._planner.joint_move(q0, self.home_q, speed)
+                traj = self._planner.joint_move(q0, self.home_q, speed, carrying=carrying)
                 goal = self._home_pose
             else:
                 traj, goal = self._planner.line_or_joint_move(
-                    q0, pose, speed, with_twin=self._with_twin()
+                    q0, pose, speed, with_twin=self._with_twin(), carrying=carrying
                 )
         except (PathError, ValueError, RuntimeError) as exc:  # ruckig/IK: a goal, not a crash
             self._fail(str(exc), brake=False)

@@ -227,14 +227,16 @@ def line_trajectory(
     angular_radps: float,
     limits: JointLimits,
     dt_s: float = 0.001,
-    lin_acc_mps2: float = 1.0,
-    ang_acc_radps2: float = 4.0,
+    lin_acc_mps2: float = 3.0,
+    ang_acc_radps2: float = 8.0,
     step_m: float = 0.01,
 ) -> SampledTrajectory:
     """A rest-to-rest move of the TCP along the straight line to ``goal_T`` (base frame):
     TCP speed <= ``speed_mps``, turning <= ``angular_radps``, every joint within ``limits``
     (checked on the sampled result, slowed down until it is). ``PathError`` if the line
-    cannot be followed."""
+    cannot be followed. The TCP's accelerations, 3 m/s² and 8 rad/s², are a quarter and a
+    third of the datasheet's Cartesian 13 m/s² and 25 rad/s² (most moves are a few
+    centimetres to 30 cm, so they set most of a move's time; 1 and 4 before issue 22)."""
     if not (speed_mps > 0 and angular_radps > 0):
         raise ValueError(f"speed_mps and angular_radps must be > 0, got {speed_mps!r}, "
                          f"{angular_radps!r}")
