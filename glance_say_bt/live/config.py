@@ -111,12 +111,12 @@ class LiveConfig:
                                  "device, which needs --world kinematic (the twin has its "
                                  "own simulated arm and cameras)")
         if self.hand_eye is not None:
-            if parse_camera(self.camera)[0] == "world":
-                raise ValueError("LiveConfig: --hand-eye calibrates a device camera; give "
-                                 "--camera realsense[:SERIAL] too")
             from glance_say_bt.devices.look_around import load_hand_eye
 
             load_hand_eye(self.hand_eye)  # ValueError naming the file and the fault
+            if parse_camera(self.camera)[0] == "world":
+                raise ValueError("LiveConfig: --hand-eye calibrates a device camera; give "
+                                 "--camera realsense[:SERIAL] too")
         speed = self.gaze_speed
         if isinstance(speed, bool) or not isinstance(speed, (int, float)) \
                 or not math.isfinite(speed) or not 0 < speed <= 100:
