@@ -62,6 +62,22 @@ def test_the_episode_passes_the_protocol_to_the_runner(monkeypatch: pytest.Monke
                                            variant="gaze", confirm="while-moving"))
     assert out["error"] is None, out["error"]
     assert seen["confirm"] == "while-moving" and seen["task"] == "pick_that_one_put_in_bowl"
+    bench_tasks._run_episode(Episode("s4", "block_under_lid", 0, "ours",
+                                     perception="perceived", detector="onnx"))
+    assert seen["perception"] == "perceived" and seen["detector"] == "onnx"
+
+
+def test_the_learned_detector_needs_perceived_frames() -> None:
+    with pytest.raises(ValueError, match="needs --perception perceived"):
+        _check_run_args(("ours",), "given", None, "both", "paper", "onnx")
+    with pytest.raises(ValueError, match=r"detector.*'yolo'"):
+        _check_run_args(("ours",), "perceived", None, "both", "paper", "yolo")
+    _check_run_args(("ours",), "perceived", None, "both", "paper", "onnx")
+    from glance_say_bt.harness.task_runner import run_task
+    from glance_say_bt.harness.tasks import load_tasks
+
+    with pytest.raises(ValueError, match="needs perception='perceived'"):
+        run_task(load_tasks("s4").task("block_under_lid"), 0, detector="onnx")
 
 
 class _FakeRay:

@@ -158,7 +158,8 @@ def test_bench_tasks_passes_its_flags_through(monkeypatch, tmp_path) -> None:
     argv = ["bench", "tasks", "--quick", "--out", str(tmp_path), "--seeds", "3", "--methods",
             "ours, mr_gui", "--jobs", "2", "--full", "--speech", "audio",
             "--perception", "perceived", "--model-latency", "0.5", "--intent", "sticky-glance+",
-            "--suite-variant", "gaze", "--confirm", "while-moving", "--ray", "ray://head:10001"]
+            "--suite-variant", "gaze", "--confirm", "while-moving", "--ray", "ray://head:10001",
+            "--detector", "onnx"]
     assert main(argv) == 0
     (kwargs,) = calls
     assert kwargs.pop("console") is not None
@@ -166,11 +167,12 @@ def test_bench_tasks_passes_its_flags_through(monkeypatch, tmp_path) -> None:
                       "methods": ["ours", "mr_gui"], "full": True, "speech": "audio",
                       "perception": "perceived", "model_latency_s": 0.5,
                       "intent": "sticky-glance+", "variant": "gaze",
-                      "confirm": "while-moving", "ray_address": "ray://head:10001"}
+                      "confirm": "while-moving", "ray_address": "ray://head:10001",
+                      "detector": "onnx"}
     calls.clear()
     assert main(["bench", "tasks", "--ray", "--out", str(tmp_path)]) == 0
     assert calls[0]["ray_address"] == "local" and calls[0]["variant"] == "both"
-    assert calls[0]["confirm"] == "paper"
+    assert calls[0]["confirm"] == "paper" and calls[0]["detector"] == "rendered"
 
 
 def test_bench_tasks_rejects_a_negative_model_latency(monkeypatch, capsys) -> None:

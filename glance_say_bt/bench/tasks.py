@@ -113,6 +113,11 @@ PERCEPTION_TEXT = {
     "perceived": "perceived (wrist-camera clouds after a look-around, rendered ego frames "
                  "through the tracker, views aligned by SIFT + PnP)",
 }
+DETECTOR_TEXT = {
+    "rendered": "the segmentation render with the simulator's detection errors",
+    "onnx": "the shipped ONNX segmenter on the rendered RGB (no true ids: identity from the "
+            "alignment alone)",
+}
 
 
 @dataclass(frozen=True)
@@ -124,6 +129,7 @@ class Episode:
     shared_control: str | None = None
     speech: str = "text"
     perception: str = "given"
+    detector: str = "rendered"  # the ego detector with perception "perceived": DETECTOR_TEXT
     model_latency_s: float | None = None  # None: the front-end's default
     intent: str | None = None  # ours' intent estimator (--intent); None: the paper's rule
     variant: str = "named"  # which suites: VARIANT_SUITES
@@ -145,7 +151,8 @@ def _run_episode(ep: Episode) -> dict[str, Any]:
     try:
         result = run_task(task, ep.seed, method=_frontend(ep), step_timeout_s=STEP_TIMEOUT_S,
                           shared_control=ep.shared_control, user=UserParams(speech=ep.speech),
-                          perception=ep.perception, intent=ep.intent, confirm=ep.confirm)
+                          perception=ep.perception, detector=ep.detector, intent=ep.intent,
+                          confirm=ep.confirm)
     except Exception as exc:  # a crash is a result to report, not the end of the bench
         return {**ep.__dict__, "success": False, "steps": [], "task_s": None,
                 "error": f"{type(exc).__name__}: {exc}", "wall_s": time.perf_counter() - t0}
@@ -386,7 +393,7 @@ def _shared_table(runs: list[dict[str, Any]], methods: Sequence[str],
 
 def _check_run_args(methods: Sequence[str], perception: str,
                     model_latency_s: float | None, variant: str = "both",
-                    confirm: str = "paper") -> None:
+                    confirm: str = "paper", detector: str = "rendered") -> None:
     """``ValueError`` for an unknown method, perception mode, suite variant or protocol, or
     a negative latency."""
     unknown = [m for m in methods if m not in (*MAIN_METHODS, *MODALITY_METHODS)]
@@ -395,6 +402,11 @@ def _check_run_args(methods: Sequence[str], perception: str,
                          f"{', '.join(dict.fromkeys((*MAIN_METHODS, *MODALITY_METHODS)))}")
     if perception not in ("given", "perceived"):
         raise ValueError(f"perception must be 'given' or 'perceived', got {perception!r}")
+    if detector not in DETECTOR_TEXT:
+        raise ValueError(f"detector must be 'rendered' or 'onnx', got {detector!r}")
+    if detector != "rendered" and perception != "perceived":
+        raise ValueError(f"--detector {detector} is the ego view's detector on rendered frames: "
+                         "it needs --perception perceived")
     if model_latency_s is not None and not model_latency_s >= 0:
         raise ValueError(f"model_latency_s must be >= 0, got {model_latency_s!r}")
     if variant not in (*VARIANTS, "both"):
@@ -420,7 +432,7 @@ def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
         jobs: int | None = None, full: bool = False, speech: str = "text",
         perception: str = "given", model_latency_s: float | None = None,
         intent: str | None = None, variant: str = "both", confirm: str = "paper",
-        ray_address: str | None = None) -> dict[str, Any]:
+        ray_address: str | None = None, detector: str = "rendered") -> dict[str, Any]:
     """The benchmark. ``variant``: the S3/S4 suites played, ``"gaze"``, ``"named"`` or
     ``"both"``; ``confirm``: the confirmation protocol (:data:`CONFIRM_PROTOCOLS`);
     ``ray_address``: play the runs on Ray (``"local"`` or a cluster's address) instead of
@@ -435,7 +447,7 @@ def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
     methods = tuple(methods or (every if full or quick else DEFAULT_METHODS))
     labels = {m: make_frontend(m).label for m in methods}
     t0 = time.perf_counter()
-    _check_run_args(methods, perception, model_latency_s, variant, confirm)
+    _check_run_args(methods, perception, model_latency_s, variant, confirm, detector)
     if ray_address is not None:
         from glance_say_bt.bench.ray_runs import import_ray
 
@@ -443,7 +455,7 @@ def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
     variants = VARIANTS if variant == "both" else (variant,)
     work = _episodes(quick, seeds, methods, full, speech, perception, model_latency_s,
                      variants, confirm)
-    work = [replace(e, intent=intent) for e in work]  # --intent: ours' estimator
+    work = [replace(e, intent=intent, detector=detector) for e in work]  # --intent, --detector
     where = f"Ray ({ray_address})" if ray_address else f"up to {jobs or 'all'} cores"
     console.print(f"bench tasks: {len(work)} task runs ({seeds} seed(s), "
                   f"{len(methods)} methods, suites {'+'.join(variants)}, confirm {confirm}) "
@@ -462,7 +474,9 @@ def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
     for table in tables:
         table.render(console)
     user = UserParams(speech=speech).describe()
-    console.print(f"perception: {PERCEPTION_TEXT[perception]}")
+    console.print(f"perception: {PERCEPTION_TEXT[perception]}"
+                  + (f"; ego detector: {DETECTOR_TEXT[detector]}" if perception == "perceived"
+                     else ""))
     console.print(f"confirmation protocol: {CONFIRM_TEXT[confirm]}")
     latency = MODEL_LATENCY_S if model_latency_s is None else model_latency_s
     console.print(f"foundation-model latency (FAM-HRI's fusion, GlanceGaze's inference; "
@@ -479,7 +493,8 @@ def run(*, quick: bool, out_dir: Path | None, console: Console | None = None,
         "suite_variants": list(variants), "confirm": confirm,
         "confirm_protocol": CONFIRM_TEXT[confirm],
         "executor": f"ray {ray_address}" if ray_address else "process pool",
-        "perception": PERCEPTION_TEXT[perception], "model_latency_s": latency,
+        "perception": PERCEPTION_TEXT[perception], "detector": detector,
+        "model_latency_s": latency,
         "intent": intent or "sticky-glance",
         "user": user, "summary": summary, "paper": PAPER, "runs": runs,
         "tables": {t.title: {"columns": t.columns, "rows": t.rows} for t in tables},

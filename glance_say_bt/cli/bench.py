@@ -290,6 +290,10 @@ def _add_tasks(bench_sub: Any) -> None:
     tasks_p.add_argument("--perception", choices=("given", "perceived"), default="given",
                          help="what the tree works on: the simulator's objects (default) or "
                          "what the robot's perception found (slower: look-around, rendering)")
+    tasks_p.add_argument("--detector", choices=("rendered", "onnx"), default="rendered",
+                         help="with --perception perceived, the ego view's detector: the "
+                         "segmentation render (default) or the shipped ONNX segmenter on RGB "
+                         "(identities from the alignment alone)")
     tasks_p.add_argument("--model-latency", type=float, default=None, metavar="S",
                          help="the assumed inference time of the baselines' foundation models "
                          "(FAM-HRI's fusion, GlanceGaze's action inference; default 1.5 s); "
@@ -568,7 +572,7 @@ def _cmd_bench_tasks(args: argparse.Namespace, console: Console) -> int:
               methods=methods, jobs=args.jobs, full=args.full, speech=args.speech,
               perception=args.perception, model_latency_s=args.model_latency,
               intent=args.intent, variant=args.suite_variant, confirm=args.confirm,
-              ray_address=args.ray)
+              ray_address=args.ray, detector=args.detector)
     return 0
 
 

@@ -412,12 +412,16 @@ def _sim_world(
     return twin, head, ego, workspace
 
 
-def perceive_workspace(twin: SimTwin, head: Any, seed: int) -> tuple[Any, Any]:
+def perceive_workspace(twin: SimTwin, head: Any, seed: int, *,
+                       detector: str = "rendered") -> tuple[Any, Any]:
     """Switch a twin (built with ``perception_hooks``) to what perception makes of it: the
     arm drives through the viewpoints and home (before the session's clock starts), the
     scene graph holds the perceived objects with on/in read from their boxes, and the ego
     view renders frames to align. Returns the ego source and the workspace view (the
-    robot's views, for ``build_root(robot_view=...)``)."""
+    robot's views, for ``build_root(robot_view=...)``). ``detector``: ``"rendered"`` (the
+    segmentation render with the simulator's detection errors) or ``"onnx"`` (the shipped
+    segmenter on the rendered RGB: no true ids anywhere, a track's identity comes from the
+    alignment alone)."""
     from glance_say_bt.harness.perceived import (
         AlignableEgoView,
         compare_with_truth,
@@ -431,7 +435,14 @@ def perceive_workspace(twin: SimTwin, head: Any, seed: int) -> tuple[Any, Any]:
                             rng=np.random.default_rng([int(seed), 13]))
     workspace.truth_check = compare_with_truth(workspace, twin.world)  # before anything moves
     twin.use_perceived(perceived_scene_objects(workspace, twin.scene))
-    ego = AlignableEgoView(twin.world, twin.clock, head,
+    learned = None
+    if detector == "onnx":
+        from glance_say_bt.perception.onnx_segmenter import OnnxSegmenter
+
+        learned = OnnxSegmenter()
+    elif detector != "rendered":
+        raise ValueError(f"detector must be 'rendered' or 'onnx', got {detector!r}")
+    ego = AlignableEgoView(twin.world, twin.clock, head, detector=learned,
                            rng=np.random.default_rng([int(seed), 17]))
     return ego, workspace
 

@@ -82,6 +82,7 @@ def run_task(task: Task, seed: int = 0, *, method: FrontEnd | str = "ours",
              user: UserParams | None = None, rate_hz: float = 20.0,
              step_timeout_s: float = STEP_TIMEOUT_S,
              shared_control: str | None = None, perception: str = "given",
+             detector: str = "rendered",
              intent: str | None = None, confirm: str = "paper") -> TaskResult:
     """Run every step of ``task`` on the layout of ``seed`` with front-end ``method`` and the
     simulated ``user`` (default :class:`UserParams`); a step that does not end within
@@ -89,7 +90,9 @@ def run_task(task: Task, seed: int = 0, *, method: FrontEnd | str = "ours",
     ``shared_control`` overrides the front-end's mode (the shared-control ablation).
     ``perception``: ``"given"`` (the simulator's scene graph and ego ellipses) or
     ``"perceived"`` (the robot looks around first and the tree works on what its perception
-    found, as ``glance-say demo`` does; needs rendering). ``intent``: the intent estimator
+    found, as ``glance-say demo`` does; needs rendering); with it ``detector``: the ego
+    view's detector, ``"rendered"`` (the segmentation render) or ``"onnx"`` (the shipped
+    segmenter on RGB, identities from the alignment alone). ``intent``: the intent estimator
     of front-ends that run the tree's own (``ours`` and its ablations; ``None``: the paper's
     sticky-glance). ``confirm``: the confirmation protocol of ours and the front-ends on its
     dialogue (:mod:`glance_say_bt.trees.confirm`: ``"paper"``, reach the object, pause, ask;
@@ -106,6 +109,11 @@ def run_task(task: Task, seed: int = 0, *, method: FrontEnd | str = "ours",
     protocol = resolve_confirm(confirm)
     if perception not in ("given", "perceived"):
         raise ValueError(f"perception must be 'given' or 'perceived', got {perception!r}")
+    if detector not in ("rendered", "onnx"):
+        raise ValueError(f"detector must be 'rendered' or 'onnx', got {detector!r}")
+    if detector == "onnx" and perception != "perceived":
+        raise ValueError("detector='onnx' runs the ego view through the learned segmenter: "
+                         "it needs perception='perceived'")
     frontend = make_frontend(method)
     hooks: tuple[Any, ...] = ()
     if perception == "perceived":
@@ -117,7 +125,7 @@ def run_task(task: Task, seed: int = 0, *, method: FrontEnd | str = "ours",
     head = HeadModel(np.random.default_rng([int(seed), 11]))
     workspace = None
     if perception == "perceived":
-        ego, workspace = perceive_workspace(twin, head, int(seed))
+        ego, workspace = perceive_workspace(twin, head, int(seed), detector=detector)
     else:
         ego = SimEgoView(clock, head)
     holder: dict[str, Any] = {}
