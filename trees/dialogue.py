@@ -23,7 +23,7 @@ from glance_say_bt.control.shared import SharedControlConfig
 from glance_say_bt.dialogue.answers import classify_reply
 from glance_say_bt.dialogue.io import DialogueIO, Utterance
 from glance_say_bt.dialogue.matcher import CommandMatch, CommandMatcher, IntentSnapshot
-from glance_say_bt.dialogue.refusal import refuse_infeasible
+from glance_say_bt.dialogue.refusal import refuse_by_matcher
 from glance_say_bt.primitives.context import PrimitiveContext
 from glance_say_bt.primitives.jobs import Job
 from glance_say_bt.registry import PrimitiveRegistry
@@ -100,12 +100,8 @@ class MatchingLeaf(BlackboardLeaf):
     def _checked(self, match: CommandMatch) -> CommandMatch:
         """``match``, or its refusal with the reason when what it names cannot take its part
         ("pour the cup onto the table": a table holds nothing), before any motion for it
-        (:func:`~glance_say_bt.dialogue.refusal.refuse_infeasible`, on the matcher's
-        registry: a designer's own primitives' preconditions count too)."""
-        registry = getattr(getattr(self, "matcher", None), "registry", None)
-        if isinstance(registry, PrimitiveRegistry):
-            return refuse_infeasible(match, self.ctx.scene, registry)
-        return match
+        (:func:`~glance_say_bt.dialogue.refusal.refuse_by_matcher`)."""
+        return refuse_by_matcher(match, self.ctx.scene, getattr(self, "matcher", None))
 
     def _drop_match(self) -> None:
         if self._match_job is not None:

@@ -8,7 +8,7 @@ Why its own module: presentation only — it reads a finished result (plain data
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -299,20 +299,8 @@ def plot(result: Mapping[str, Any], out_dir: Path) -> list[Path]:
     import matplotlib.pyplot as plt
 
     conf = result["confusion"]
-    labels = conf["labels"]
-    m = np.asarray(conf["matrix"], dtype=float)
-    norm = m / np.maximum(m.sum(axis=1, keepdims=True), 1.0)
     fig, ax = plt.subplots(figsize=(8.0, 6.8))
-    im = ax.imshow(norm, cmap="Blues", vmin=0.0, vmax=1.0)
-    for i in range(len(labels)):
-        for j in range(len(labels)):
-            if m[i, j]:
-                pp = {labels[i], labels[j]} == {"put", "pour"}
-                ax.text(j, i, f"{int(m[i, j])}", ha="center", va="center", fontsize=8,
-                        color="red" if pp else ("white" if norm[i, j] > 0.5 else "black"),
-                        fontweight="bold" if pp else "normal")
-    ax.set_xticks(range(len(labels)), labels, rotation=45, ha="right")
-    ax.set_yticks(range(len(labels)), labels)
+    im = _confusion_heatmap(ax, conf["matrix"], conf["labels"], conf["labels"], "Blues")
     ax.set_xlabel("parsed")
     ax.set_ylabel("expected")
     pp = result["put_pour_confusions"]["count"]
@@ -345,16 +333,13 @@ def plot(result: Mapping[str, Any], out_dir: Path) -> list[Path]:
     return paths
 
 
-def _plot_heldout(ho: Mapping[str, Any], out_dir: Path) -> Path:
-    """The held-out confusion table as a heatmap (rows: label, columns: outcome)."""
-    import matplotlib.pyplot as plt
-
-    conf = ho["confusion"]
-    rows, cols = conf["labels"], conf["columns"]
-    m = np.asarray(conf["matrix"], dtype=float)
+def _confusion_heatmap(ax: Any, matrix: Any, rows: Sequence[str], cols: Sequence[str],
+                       cmap: str) -> Any:
+    """A confusion matrix drawn on ``ax``, each row as shares of itself, every non-zero cell
+    counted and put ↔ pour in red; returns the image for a colour bar."""
+    m = np.asarray(matrix, dtype=float)
     norm = m / np.maximum(m.sum(axis=1, keepdims=True), 1.0)
-    fig, ax = plt.subplots(figsize=(9.0, 7.0))
-    im = ax.imshow(norm, cmap="Greens", vmin=0.0, vmax=1.0)
+    im = ax.imshow(norm, cmap=cmap, vmin=0.0, vmax=1.0)
     for i in range(len(rows)):
         for j in range(len(cols)):
             if m[i, j]:
@@ -364,6 +349,16 @@ def _plot_heldout(ho: Mapping[str, Any], out_dir: Path) -> Path:
                         fontweight="bold" if pp else "normal")
     ax.set_xticks(range(len(cols)), cols, rotation=45, ha="right")
     ax.set_yticks(range(len(rows)), rows)
+    return im
+
+
+def _plot_heldout(ho: Mapping[str, Any], out_dir: Path) -> Path:
+    """The held-out confusion table as a heatmap (rows: label, columns: outcome)."""
+    import matplotlib.pyplot as plt
+
+    conf = ho["confusion"]
+    fig, ax = plt.subplots(figsize=(9.0, 7.0))
+    im = _confusion_heatmap(ax, conf["matrix"], conf["labels"], conf["columns"], "Greens")
     ax.set_xlabel("parsed outcome")
     ax.set_ylabel("expected label")
     acc = ho["primitive_accuracy"]["accuracy"]

@@ -24,8 +24,7 @@ from glance_say_bt.dialogue.matcher import (
     too_long_match,
     utterance_problem,
 )
-from glance_say_bt.dialogue.refusal import refuse_infeasible
-from glance_say_bt.registry import PrimitiveRegistry
+from glance_say_bt.dialogue.refusal import refuse_by_matcher
 from glance_say_bt.topology.scene_graph import SceneGraph
 
 #: CommandMatch kinds -> the record's kind
@@ -138,8 +137,6 @@ def parse_utterance(
                 "character(s) read as U+FFFD")
         utterance = cleaned if isinstance(utterance, str) else replace(utterance, text=cleaned)
     match = matcher.match(utterance, scene, intent or IntentSnapshot())
-    registry = getattr(matcher, "registry", None)
-    if isinstance(registry, PrimitiveRegistry):
-        match = refuse_infeasible(match, scene, registry)  # "pour it onto the table"
+    match = refuse_by_matcher(match, scene, matcher)  # "pour it onto the table"
     result = from_match(match)
     return result if note is None else replace(result, note=note)

@@ -43,3 +43,14 @@ def refuse_infeasible(
         missing=tuple(dict.fromkeys([refusal.slot, *match.missing])),
         question=f"{refusal.reason} {ask}", refused=refusal.reason, phrase=None,
     )
+
+
+def refuse_by_matcher(match: CommandMatch, scene: SceneGraph, matcher: object) -> CommandMatch:
+    """:func:`refuse_infeasible` on ``matcher``'s registry (a designer's plugin primitives'
+    preconditions count too); ``match`` unchanged for a matcher without one. How ``parse``
+    and the dialogue tree check every match, so both refuse the same commands."""
+    registry = getattr(matcher, "registry", None)
+    if isinstance(registry, PrimitiveRegistry):
+        return refuse_infeasible(match, scene, registry)
+    return match
+
